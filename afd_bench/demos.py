@@ -1,0 +1,324 @@
+"""Demonstrations: one row per sample (teacher state -> action), with its metadata.
+
+Columns: ``teacher, episode, step, <feature columns>, action`` and, where known, ``reward``
+and the per-episode ``success``.  Metadata: domain, feature names, cardinalities, action
+names.  Files are CSV (metadata on a first ``# afd-bench: {json}`` comment line; optional) or
+Parquet (metadata in the schema).  Reading validates every cell and raises a
+``DemonstrationsError`` naming the file, the data row (1-based) and the column.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from afd_bench.errors import DemonstrationsError
+
+META_PREFIX = "# afd-bench: "
+PARQUET_KEY = b"afd_bench"
+REQUIRED = ("teacher", "episode", "step", "action")
+OPTIONAL = ("reward", "success")
+
+
+@dataclass
+class Demonstrations:
+    """A validated demonstrations table with its metadata."""
+
+    table: pd.DataFrame
+    feature_names: tuple[str, ...]
+    cardinalities: tuple[int, ...]
+    action_names: tuple[str, ...]
+    domain: str = ""
+    info: dict[str, Any] = field(default_factory=dict)
+
+    # -- views used by selectors and solvers -------------------------------------------
+    @property
+    def X(self) -> np.ndarray:
+        """Integer-coded features, one row per sample."""
+        return self.table.loc[:, list(self.feature_names)].to_numpy(dtype=np.int64)
+
+    @property
+    def y(self) -> np.ndarray:
+        """The action index of each sample."""
+        return self.table["action"].to_numpy(dtype=np.int64)
+
+    @property
+    def teachers(self) -> np.ndarray:
+        """Teacher name of each sample (the ``groups`` of voting selectors)."""
+        return self.table["teacher"].astype(str).to_numpy()
+
+    @property
+    def episode_ids(self) -> np.ndarray:
+        """One integer per (teacher, episode): the groups for episode-wise cross-validation."""
+        keys = self.table["teacher"].astype(str) + "\x00" + self.table["episode"].astype(str)
+        return pd.factorize(keys)[0]
+
+    @property
+    def n_episodes(self) -> int:
+        return int(self.table.groupby(["teacher", "episode"], sort=False).ngroups)
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def metadata(self) -> dict[str, Any]:
+        return {"domain": self.domain, "feature_names": list(self.feature_names),
+                "cardinalities": [int(c) for c in self.cardinalities],
+                "action_names": list(self.action_names), "info": self.info}
+
+    def with_table(self, table: pd.DataFrame) -> Demonstrations:
+        return Demonstrations(table.reset_index(drop=True), self.feature_names,
+                              self.cardinalities, self.action_names, self.domain,
+                              dict(self.info))
+
+    # -- the paper's filters -------------------------------------------------------------
+    def successful(self) -> Demonstrations:
+        """Only the samples of episodes that succeeded (unchanged if success is unknown)."""
+        if "success" not in self.table or self.table["success"].isna().all():
+            return self
+        return self.with_table(self.table[self.table["success"].fillna(False).astype(bool)])
+
+    def drop_idle(self, idle_action: int | None) -> Demonstrations:
+        """Drop redundant idle samples: the teacher pressed nothing and the state is unchanged.
+
+        A sample is redundant when its action is ``idle_action`` and its features equal those
+        of the previous sample of the same episode (the teacher was thinking or pausing).
+        """
+        if idle_action is None or len(self.table) == 0:
+            return self
+        t = self.table
+        feats = t.loc[:, list(self.feature_names)].to_numpy()
+        same_ep = ((t["teacher"].to_numpy()[1:] == t["teacher"].to_numpy()[:-1])
+                   & (t["episode"].to_numpy()[1:] == t["episode"].to_numpy()[:-1]))
+        same_state = (feats[1:] == feats[:-1]).all(axis=1)
+        redundant = np.concatenate([[False], same_ep & same_state])
+        redundant &= t["action"].to_numpy() == idle_action
+        return self.with_table(t[~redundant])
+
+    def select_teachers(self, names: Sequence[str]) -> Demonstrations:
+        return self.with_table(self.table[self.table["teacher"].astype(str).isin(list(names))])
+
+    def first_episodes(self, k: int) -> Demonstrations:
+        """The first ``k`` episodes of each teacher, in recorded order."""
+        t = self.table
+        rank = t.groupby("teacher", sort=False)["episode"].rank(method="dense")
+        return self.with_table(t[rank <= k])
+
+    def teacher_scores(self, metric: str) -> dict[str, float]:
+        """Each teacher's measured figure over its episodes: mean return or success rate."""
+        per_ep = self.table.groupby(["teacher", "episode"], sort=False)
+        if metric == "success_rate" and "success" in self.table:
+            scores = per_ep["success"].first().astype(float).groupby(level=0, sort=False).mean()
+        else:
+            scores = per_ep["reward"].sum().groupby(level=0, sort=False).mean()
+        return {str(k): float(v) for k, v in scores.items()}
+
+    # -- I/O ---------------------------------------------------------------------------------
+    def write(self, path: str | Path) -> Path:
+        """Write CSV or Parquet by the file's extension; the write is atomic."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        meta = json.dumps(self.metadata())
+        suffix = path.suffix.lower()
+        if suffix == ".parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            tbl = pa.Table.from_pandas(self.table, preserve_index=False)
+            tbl = tbl.replace_schema_metadata({**(tbl.schema.metadata or {}),
+                                               PARQUET_KEY: meta.encode()})
+            pq.write_table(tbl, tmp)
+        elif suffix == ".csv":
+            with open(tmp, "w", newline="") as fh:
+                fh.write(META_PREFIX + meta + "\n")
+                self.table.to_csv(fh, index=False)
+        else:
+            raise DemonstrationsError(path, "unknown file type; use .csv or .parquet")
+        tmp.replace(path)
+        return path
+
+
+def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
+    if not path.exists():
+        raise DemonstrationsError(path, "no such file")
+    suffix = path.suffix.lower()
+    if suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            tbl = pq.read_table(path)
+        except Exception as exc:
+            raise DemonstrationsError(path, f"not a readable Parquet file ({exc})") from None
+        raw = (tbl.schema.metadata or {}).get(PARQUET_KEY)
+        return tbl.to_pandas(), json.loads(raw) if raw else None
+    if suffix == ".csv":
+        try:
+            with open(path, encoding="utf-8") as fh:
+                first = fh.readline()
+        except UnicodeDecodeError:
+            raise DemonstrationsError(path, "not a text CSV file") from None
+        meta = None
+        skip = 0
+        if first.startswith(META_PREFIX):
+            try:
+                meta = json.loads(first[len(META_PREFIX):])
+            except json.JSONDecodeError as exc:
+                raise DemonstrationsError(path, f"bad metadata line: {exc}", row=None) from None
+            skip = 1
+        try:
+            df = pd.read_csv(path, skiprows=skip, dtype=str, keep_default_na=False)
+        except pd.errors.EmptyDataError:
+            raise DemonstrationsError(path, "the file is empty (no header, no samples)") from None
+        except pd.errors.ParserError as exc:
+            raise DemonstrationsError(path, f"not valid CSV: {exc}") from None
+        return df, meta
+    raise DemonstrationsError(path, "unknown file type; use .csv or .parquet")
+
+
+def _codes(path: Path, col: pd.Series, name: str, labels: Sequence[str] | None,
+           card: int | None) -> np.ndarray:
+    """Integer codes of a column, with an error naming the first bad row."""
+    s = col.astype(str).str.strip() if col.dtype == object else col
+    values = pd.to_numeric(s, errors="coerce")
+    if labels is not None and col.dtype == object:
+        lookup = {lab: i for i, lab in enumerate(labels)}
+        mapped = s.map(lookup)
+        values = values.where(values.notna(), mapped)
+    bad = values.isna() | (values != np.floor(values))
+    if bad.any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise DemonstrationsError(path, f"value {col.iloc[i]!r} is not an integer code"
+                                  + (f" or one of {list(labels)}" if labels else ""),
+                                  row=i + 1, column=name)
+    ints = values.to_numpy(dtype=np.int64)
+    if card is not None:
+        out = (ints < 0) | (ints >= card)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise DemonstrationsError(path, f"value {ints[i]} is outside the feature's range "
+                                      f"0..{card - 1}", row=i + 1, column=name)
+    return ints
+
+
+def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
+    """Read and validate a demonstrations file (CSV or Parquet).
+
+    Feature names, cardinalities and action names come from the file's metadata, else from
+    ``domain`` (a Domain instance), else they are inferred: every column not in
+    ``teacher, episode, step, action, reward, success`` is a feature whose cardinality is its
+    largest value plus one.
+    """
+    path = Path(path)
+    df, meta = _read_raw(path)
+    if len(df.columns) == 0 or len(df) == 0:
+        raise DemonstrationsError(path, "the file has no samples")
+    missing = [c for c in REQUIRED if c not in df.columns]
+    if missing:
+        raise DemonstrationsError(path, f"missing required column(s) {', '.join(missing)}",
+                                  row=None, column=missing[0])
+    columns = [c for c in df.columns if c not in REQUIRED + OPTIONAL]
+    if meta is None and domain is not None:
+        meta = {"domain": domain.name, "feature_names": list(domain.feature_names),
+                "cardinalities": list(domain.cardinalities),
+                "action_names": list(domain.action_names)}
+    value_labels = dict(getattr(domain, "value_labels", {}) or {})
+    if meta is not None:
+        names = [str(n) for n in meta["feature_names"]]
+        cards: list[int | None] = [int(c) for c in meta["cardinalities"]]
+        actions = [str(a) for a in meta["action_names"]]
+        value_labels.update(meta.get("value_labels", {}))
+        unknown = [c for c in columns if c not in names]
+        if unknown:
+            raise DemonstrationsError(path, f"unknown feature {unknown[0]!r}"
+                                      f" (the {meta.get('domain') or 'file'}'s features are "
+                                      f"{', '.join(names[:8])}{', ...' if len(names) > 8 else ''})",
+                                      column=unknown[0])
+        absent = [n for n in names if n not in columns]
+        if absent:
+            raise DemonstrationsError(path, f"missing feature column {absent[0]!r}",
+                                      column=absent[0])
+    else:
+        names, cards, actions = [str(c) for c in columns], [None] * len(columns), []
+    out = pd.DataFrame({"teacher": df["teacher"].astype(str)})
+    for c in ("episode", "step"):
+        out[c] = _codes(path, df[c], c, None, None)
+    feats = {}
+    for n, card in zip(names, cards, strict=True):
+        feats[n] = _codes(path, df[n], n, value_labels.get(n), card)
+    out = pd.concat([out, pd.DataFrame(feats, index=out.index)], axis=1)
+    act = _codes(path, df["action"], "action", actions or None, len(actions) or None)
+    out["action"] = act
+    if "reward" in df:
+        r = pd.to_numeric(df["reward"], errors="coerce")
+        bad = r.isna() & (df["reward"].astype(str).str.strip() != "")
+        if bad.any():
+            i = int(np.flatnonzero(bad.to_numpy())[0])
+            raise DemonstrationsError(path, f"reward {df['reward'].iloc[i]!r} is not a number",
+                                      row=i + 1, column="reward")
+        out["reward"] = r.astype(float)
+    if "success" in df:
+        out["success"] = _parse_success(path, df["success"])
+    if meta is None:
+        cards = [int(out[n].max()) + 1 for n in names]
+        actions = [str(a) for a in range(int(act.max()) + 1)]
+    return Demonstrations(out, tuple(names), tuple(int(c) for c in cards),  # type: ignore[arg-type]
+                          tuple(actions), str((meta or {}).get("domain", "")),
+                          dict((meta or {}).get("info", {})))
+
+
+def _parse_success(path: Path, col: pd.Series) -> pd.Series:
+    if col.dtype == bool:
+        return col.astype(object)
+    lookup = {"true": True, "1": True, "1.0": True, "false": False, "0": False, "0.0": False,
+              "": None, "nan": None, "none": None}
+    text = col.astype(str).str.strip().str.lower()
+    bad = ~text.isin(list(lookup))
+    if bad.any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise DemonstrationsError(path, f"success {col.iloc[i]!r} is not true/false",
+                                  row=i + 1, column="success")
+    return text.map(lookup).astype(object)
+
+
+def record_demos(domain_factory: Callable[[], Any], teachers: Sequence[Any], episodes: int,
+                 seed: np.random.SeedSequence) -> Demonstrations:
+    """Let each teacher play ``episodes`` games and record every sample.
+
+    Teacher ``i`` plays from its own child of ``seed``, so adding a teacher does not change
+    the others' games.
+    """
+    env = domain_factory()
+    rows: list[tuple] = []
+    feats: list[np.ndarray] = []
+    for ti, teacher in enumerate(teachers):
+        tseed = np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, ti))
+        rng = np.random.default_rng(tseed)
+        for ep in range(episodes):
+            obs, info = env.reset(seed=int(rng.integers(2**31)))
+            agent = teacher.start(env, rng)
+            start = len(rows)
+            step = 0
+            while True:
+                a = int(agent.act(obs))
+                nobs, r, terminated, truncated, info = env.step(a)
+                rows.append((teacher.name, ep, step, a, float(r)))
+                feats.append(np.asarray(obs, dtype=np.int64))
+                obs, step = nobs, step + 1
+                if terminated or truncated:
+                    break
+            succ = info.get("success") if env.metric == "success_rate" else None
+            rows[start:] = [(*row, succ) for row in rows[start:]]
+    table = pd.DataFrame(rows, columns=["teacher", "episode", "step", "action", "reward",
+                                        "success"])
+    fx = pd.DataFrame(np.vstack(feats) if feats else np.zeros((0, len(env.feature_names))),
+                      columns=list(env.feature_names)).astype(np.int64)
+    table = pd.concat([table[["teacher", "episode", "step"]], fx,
+                       table[["action", "reward", "success"]]], axis=1)
+    return Demonstrations(table, tuple(env.feature_names), tuple(env.cardinalities),
+                          tuple(env.action_names), env.name,
+                          {"teachers": [t.to_json() for t in teachers]})

@@ -1,0 +1,91 @@
+"""The Domain contract: a ``gymnasium.Env`` whose observation is one integer per feature.
+
+A domain describes its features (``feature_names``, ``cardinalities``, optional
+``value_labels``), its actions (``action_names``, optional ``idle_action``: the action a
+teacher "takes" by pressing nothing), the figure it reports (``metric``: ``"return"`` or
+``"success_rate"``; ``max_return`` where one exists), its discount ``gamma``, and the
+ground-truth ``key_features`` used only to score selectors.  ``teachers()`` returns the
+synthetic demonstrators standing in for the paper's human subjects.
+
+``reset(seed=..., options={"exploring_start": True})`` starts from a random *reachable*
+state, for Monte Carlo control with exploring starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+
+class TeacherAgent:
+    """One teacher playing one episode: ``act(obs) -> action``; may keep memory (latency)."""
+
+    def act(self, obs: np.ndarray) -> int:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Teacher:
+    """A named synthetic demonstrator: ``start(env, rng)`` returns an agent for one episode.
+
+    ``style`` and ``params`` describe how it plays (its "personality"); ``skill`` is a short
+    human-readable label.  Subclasses implement ``start``.
+    """
+
+    name: str
+    skill: str = ""
+    style: str = ""
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def start(self, env: Domain, rng: np.random.Generator) -> TeacherAgent:  # pragma: no cover
+        raise NotImplementedError
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "skill": self.skill, "style": self.style,
+                "params": dict(self.params)}
+
+
+class Domain(gym.Env):
+    """Base class of afd_bench domains (see the module docstring for the contract)."""
+
+    name: ClassVar[str] = ""
+    metric: ClassVar[str] = "return"
+    max_return: ClassVar[float | None] = None
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+
+    feature_names: tuple[str, ...] = ()
+    cardinalities: tuple[int, ...] = ()
+    action_names: tuple[str, ...] = ()
+    value_labels: dict[str, Sequence[str]] = {}
+    key_features: tuple[str, ...] = ()
+    idle_action: int | None = None
+    gamma: float = 1.0
+    max_steps: int = 1000
+
+    def _init_spaces(self) -> None:
+        """Set the Gymnasium spaces from ``cardinalities`` and ``action_names``."""
+        self.observation_space = gym.spaces.MultiDiscrete(
+            np.asarray(self.cardinalities, dtype=np.int64))
+        self.action_space = gym.spaces.Discrete(len(self.action_names))
+
+    def teachers(self) -> list[Teacher]:
+        """The domain's synthetic demonstrators (none by default)."""
+        return []
+
+    def params(self) -> dict[str, Any]:
+        """The constructor parameters, for provenance (override when there are any)."""
+        return {}
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON description of the domain's features and actions."""
+        return {
+            "name": self.name, "metric": self.metric, "max_return": self.max_return,
+            "feature_names": list(self.feature_names),
+            "cardinalities": [int(c) for c in self.cardinalities],
+            "action_names": list(self.action_names), "gamma": self.gamma,
+            "max_steps": self.max_steps, "key_features": list(self.key_features),
+        }

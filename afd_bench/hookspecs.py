@@ -1,0 +1,40 @@
+"""Hook specifications: how plugins (built-in or third-party) add domains, selectors, solvers.
+
+Plugin authors write::
+
+    from afd_bench import hookimpl
+
+    @hookimpl
+    def afd_register_selectors(registry):
+        registry.add(MySelector)
+
+Each registered class carries a unique ``name`` attribute.
+"""
+
+from __future__ import annotations
+
+import pluggy
+
+PROJECT = "afd_bench"
+hookspec = pluggy.HookspecMarker(PROJECT)
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+
+@hookspec
+def afd_register_domains(registry):
+    """Add domain classes (``gymnasium.Env`` subclasses of ``afd_bench.domains.Domain``)."""
+
+
+@hookspec
+def afd_register_selectors(registry):
+    """Add feature-selector classes (scikit-learn ``SelectorMixin`` estimators)."""
+
+
+@hookspec
+def afd_register_solvers(registry):
+    """Add solver classes (subclasses of ``afd_bench.solvers.Solver``)."""
+
+
+@hookspec
+def afd_register_suites(registry):
+    """Add suites: ``registry.add(name, path_or_text)`` with a TOML suite definition."""

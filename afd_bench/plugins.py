@@ -1,0 +1,278 @@
+"""Plugin manager factory, guarded entry-point loading, registries and lookup by name.
+
+Built-in plugins are modules listed in ``DEFAULT_PLUGINS``; they are registered exactly like
+third-party ones, which come from the ``afd_bench`` entry-point group.  Entry points are loaded
+one at a time so that a broken plugin only costs a warning.  Set ``AFD_BENCH_DISABLE_PLUGINS=1``
+(or pass ``--no-plugins`` on the command line) to skip third-party plugins.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata as md
+import os
+import sys
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import pluggy
+
+from afd_bench import hookspecs
+from afd_bench.errors import DuplicatePluginError, PluginError, UnknownPluginError
+
+ENTRY_POINT_GROUP = "afd_bench"
+DISABLE_ENV = "AFD_BENCH_DISABLE_PLUGINS"
+
+DEFAULT_PLUGINS = (
+    "afd_bench.domains.pong",
+    "afd_bench.selectors.basic",
+    "afd_bench.selectors.c45_greedy",
+    "afd_bench.solvers.monte_carlo",
+    "afd_bench.solvers.sarsa_lambda",
+    "afd_bench.solvers.direct_lfd",
+    "afd_bench.solvers.teacher",
+    "afd_bench.suites",
+)
+
+KINDS = ("domain", "selector", "solver", "suite")
+
+
+class PluginLoadWarning(UserWarning):
+    """A plugin could not be loaded or failed while registering; the rest still works."""
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Where a registered entry came from: plugin module, distribution and its version."""
+
+    plugin: str
+    package: str
+    version: str
+
+    def __str__(self) -> str:
+        return f"{self.package} {self.version} ({self.plugin})"
+
+    def to_json(self) -> dict[str, str]:
+        return {"plugin": self.plugin, "package": self.package, "version": self.version}
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One registered plugin object (a class, or a suite path) with its origin."""
+
+    kind: str
+    name: str
+    obj: Any
+    origin: Origin
+
+    def to_json(self) -> dict[str, Any]:
+        doc = (getattr(self.obj, "__doc__", None) or "").strip().splitlines()
+        return {"kind": self.kind, "name": self.name, "summary": doc[0] if doc else "",
+                **self.origin.to_json()}
+
+
+class Registry:
+    """Named entries of one kind; ``add`` raises on a name two plugins claim."""
+
+    def __init__(self, kind: str):
+        self.kind = kind
+        self._entries: dict[str, Entry] = {}
+        self._origin: Origin | None = None
+
+    def add(self, obj: Any, name: str | None = None) -> Any:
+        """Register ``obj`` under ``name`` (default: its ``name`` attribute); returns ``obj``."""
+        name = name if name is not None else getattr(obj, "name", None)
+        if not isinstance(name, str) or not name:
+            raise PluginError(f"a {self.kind} plugin {obj!r} has no string 'name' attribute")
+        origin = self._origin or Origin(getattr(obj, "__module__", "?"), "?", "?")
+        if name in self._entries:
+            other = self._entries[name].origin
+            raise DuplicatePluginError(
+                f"two plugins register a {self.kind} named {name!r}: {other} and {origin}")
+        self._entries[name] = Entry(self.kind, name, obj, origin)
+        return obj
+
+    def get(self, name: str) -> Any:
+        """Return the object registered as ``name`` or raise ``UnknownPluginError``."""
+        try:
+            return self._entries[name].obj
+        except KeyError:
+            raise UnknownPluginError(self.kind, name, self._entries) from None
+
+    def entry(self, name: str) -> Entry:
+        self.get(name)
+        return self._entries[name]
+
+    def names(self) -> list[str]:
+        return sorted(self._entries)
+
+    def entries(self) -> list[Entry]:
+        return [self._entries[n] for n in self.names()]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._entries
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
+@dataclass
+class Plugins:
+    """Everything the plugin manager registered, by kind."""
+
+    pm: pluggy.PluginManager
+    domains: Registry = field(default_factory=lambda: Registry("domain"))
+    selectors: Registry = field(default_factory=lambda: Registry("selector"))
+    solvers: Registry = field(default_factory=lambda: Registry("solver"))
+    suites: Registry = field(default_factory=lambda: Registry("suite"))
+    problems: list[str] = field(default_factory=list)
+
+    def registry(self, kind: str) -> Registry:
+        return {"domain": self.domains, "selector": self.selectors, "solver": self.solvers,
+                "suite": self.suites}[kind]
+
+    def entries(self) -> list[Entry]:
+        return [e for k in KINDS for e in self.registry(k).entries()]
+
+
+def _distribution_of(module_name: str) -> tuple[str, str]:
+    top = module_name.split(".")[0]
+    dists = md.packages_distributions().get(top, [])
+    for dist in dists:
+        try:
+            return dist, md.version(dist)
+        except md.PackageNotFoundError:
+            continue
+    if top == "afd_bench":
+        from afd_bench import __version__
+
+        return "afd-bench", __version__
+    return top, "unknown"
+
+
+def _warn(plugins: Plugins, message: str) -> None:
+    plugins.problems.append(message)
+    warnings.warn(message, PluginLoadWarning, stacklevel=3)
+
+
+def make_plugin_manager(load_entry_points: bool | None = None) -> pluggy.PluginManager:
+    """Build a fresh plugin manager with the built-ins and (unless disabled) entry points."""
+    pm = pluggy.PluginManager(hookspecs.PROJECT)
+    pm.add_hookspecs(hookspecs)
+    for modname in DEFAULT_PLUGINS:
+        pm.register(importlib.import_module(modname), name=modname)
+    if load_entry_points is None:
+        load_entry_points = os.environ.get(DISABLE_ENV, "").strip() in ("", "0")
+    pm.afd_entry_point_problems = []  # type: ignore[attr-defined]
+    if load_entry_points:
+        _load_entry_points(pm)
+    pm.check_pending()
+    return pm
+
+
+def _load_entry_points(pm: pluggy.PluginManager) -> None:
+    seen: dict[str, str] = {}
+    problems: list[str] = pm.afd_entry_point_problems  # type: ignore[attr-defined]
+    for ep in md.entry_points(group=ENTRY_POINT_GROUP):
+        dist = ep.dist.name if ep.dist is not None else "?"
+        if ep.name in seen:
+            msg = (f"afd_bench plugin entry point {ep.name!r} is declared twice "
+                   f"({seen[ep.name]} and {dist}); keeping the first")
+            problems.append(msg)
+            warnings.warn(msg, PluginLoadWarning, stacklevel=3)
+            continue
+        seen[ep.name] = dist
+        try:
+            module = ep.load()
+            pm.register(module, name=f"entrypoint:{ep.name}")
+        except Exception as exc:  # a broken plugin must not stop the others
+            msg = (f"afd_bench plugin {ep.name!r} from {dist} ({ep.value}) failed to load: "
+                   f"{type(exc).__name__}: {exc}")
+            problems.append(msg)
+            warnings.warn(msg, PluginLoadWarning, stacklevel=3)
+
+
+_HOOKS = {
+    "domain": "afd_register_domains",
+    "selector": "afd_register_selectors",
+    "solver": "afd_register_solvers",
+    "suite": "afd_register_suites",
+}
+
+
+def collect(pm: pluggy.PluginManager) -> Plugins:
+    """Call every registration hook implementation, one at a time, into fresh registries.
+
+    Each implementation is called on its own so that each entry records which plugin
+    registered it, and a plugin that raises costs a warning, not the registry.
+    """
+    plugins = Plugins(pm=pm)
+    for msg in getattr(pm, "afd_entry_point_problems", []):
+        plugins.problems.append(msg)
+    for kind, hook_name in _HOOKS.items():
+        registry = plugins.registry(kind)
+        hook = getattr(pm.hook, hook_name)
+        # pluggy returns most recently registered first; register in registration order.
+        for impl in reversed(hook.get_hookimpls()):
+            plugin_name = impl.plugin_name
+            module = getattr(impl.plugin, "__name__", plugin_name)
+            package, version = _distribution_of(module)
+            registry._origin = Origin(module, package, version)
+            try:
+                impl.function(registry=registry)
+            except DuplicatePluginError:
+                raise
+            except Exception as exc:
+                _warn(plugins, f"afd_bench plugin {module!r} failed while registering "
+                               f"{kind}s: {type(exc).__name__}: {exc}")
+            finally:
+                registry._origin = None
+    return plugins
+
+
+_DEFAULT: Plugins | None = None
+
+
+def load_plugins(refresh: bool = False, load_entry_points: bool | None = None) -> Plugins:
+    """Return the process-wide plugin set, building it on first use (or when ``refresh``)."""
+    global _DEFAULT
+    if _DEFAULT is None or refresh or load_entry_points is not None:
+        _DEFAULT = collect(make_plugin_manager(load_entry_points))
+    return _DEFAULT
+
+
+def reset_plugins() -> None:
+    """Forget the process-wide plugin set (tests call this for a fresh registry)."""
+    global _DEFAULT
+    _DEFAULT = None
+
+
+def _instantiate(kind: str, name: str, params: dict[str, Any]) -> Any:
+    cls = load_plugins().registry(kind).get(name)
+    try:
+        return cls(**params)
+    except TypeError as exc:
+        from afd_bench.errors import InputError
+
+        raise InputError(f"bad parameters for {kind} {name!r}: {exc}") from exc
+
+
+def get_domain(name: str, **params: Any) -> Any:
+    """Instantiate the domain registered as ``name``."""
+    return _instantiate("domain", name, params)
+
+
+def get_selector(name: str, **params: Any) -> Any:
+    """Instantiate the selector registered as ``name`` (e.g. ``"c45-greedy"``)."""
+    return _instantiate("selector", name, params)
+
+
+def get_solver(name: str, **params: Any) -> Any:
+    """Instantiate the solver registered as ``name`` (e.g. ``"mc"``)."""
+    return _instantiate("solver", name, params)
+
+
+def stdlib_collisions(names: list[str]) -> list[str]:
+    """Return those of ``names`` that shadow a standard-library module."""
+    return sorted(n for n in names if n in sys.stdlib_module_names)
