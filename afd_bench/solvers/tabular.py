@@ -1,0 +1,45 @@
+"""Pieces shared by the tabular solvers (mc, sarsa-lambda, q-learning).
+
+``make_table`` builds the Q-table for a task's feature subset (dense array or capped hash),
+``GreedyTablePolicy`` is the greedy policy read from a table, and ``choose`` is the
+epsilon-greedy / greedy action choice with random tie-breaking during training.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from afd_bench.abstraction import Abstraction
+from afd_bench.solvers.base import Policy, Task
+from afd_bench.tables import QTable
+
+
+def make_table(task: Task, init: float = 0.0) -> QTable:
+    """A Q-table over the task's abstract space (all features when ``task.features`` is None)."""
+    env = task.domain_factory()
+    abstraction = Abstraction(env.cardinalities, task.features)
+    return QTable(abstraction, len(env.action_names), max_entries=task.max_table_entries,
+                  init=init)
+
+
+def choose(q: np.ndarray | None, n_actions: int, rng: np.random.Generator,
+           epsilon: float = 0.0) -> int:
+    """Epsilon-greedy over ``q`` with random tie-breaking; uniform when ``q`` is None."""
+    if q is None or (epsilon > 0.0 and rng.random() < epsilon):
+        return int(rng.integers(n_actions))
+    best = np.flatnonzero(q == q.max())
+    return int(best[0] if len(best) == 1 else best[rng.integers(len(best))])
+
+
+class GreedyTablePolicy(Policy):
+    """Greedy in a Q-table; ties and unseen states go to the lowest action index.
+
+    Deterministic, so evaluating the same table twice gives the same games.
+    """
+
+    def __init__(self, table: QTable):
+        self.table = table
+
+    def act(self, obs: np.ndarray) -> int:
+        q = self.table.values(self.table.abstraction.key(obs))
+        return 0 if q is None else int(np.argmax(q))
