@@ -24,7 +24,7 @@ import numpy as np
 from afd_bench.demos import Demonstrations, read_demos, record_demos
 from afd_bench.errors import AfdBenchError, RunTimeout, SpecError
 from afd_bench.evaluation import evaluate
-from afd_bench.plugins import load_plugins
+from afd_bench.plugins import build, plugin_entry
 from afd_bench.solvers.base import Budget, EvalSettings, LearnResult, Task, child_seed
 
 STREAM_DEMOS, STREAM_SELECTOR, STREAM_SOLVER, STREAM_EVAL, STREAM_FINAL = range(5)
@@ -32,7 +32,14 @@ STREAM_DEMOS, STREAM_SELECTOR, STREAM_SOLVER, STREAM_EVAL, STREAM_FINAL = range(
 
 @dataclass(frozen=True)
 class RunSpec:
-    """Everything that determines one run; its ``run_id`` hashes the canonical JSON."""
+    """Everything that determines one run; its ``run_id`` hashes the canonical JSON.
+
+    ``experiment`` and ``label`` say where the run belongs in a suite (the experiment's name
+    and the method's row label, e.g. ``"AfD C4.5-greedy"``); they are part of the id when set
+    and left out of the canonical JSON when empty.  ``timeout`` is a wall-clock limit, not
+    part of what is computed, so it is left out of the id: rerunning with a longer limit
+    keeps the finished runs.
+    """
 
     domain: str
     selector: str
@@ -48,12 +55,19 @@ class RunSpec:
     scale: str = "quick"
     timeout: float | None = None
     max_table_entries: int = 2_000_000
+    label: str = ""
+    experiment: str = ""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
 
     def canonical(self) -> str:
-        return json.dumps(self.to_json(), sort_keys=True, separators=(",", ":"), default=str)
+        data = self.to_json()
+        del data["timeout"]
+        for key in ("label", "experiment"):
+            if not data[key]:
+                del data[key]
+        return json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
 
     @property
     def run_id(self) -> str:
@@ -89,16 +103,12 @@ class RunResult:
 
 
 def _make_factory(spec: RunSpec) -> Callable[[], Any]:
-    cls = load_plugins().domains.get(spec.domain)
-    params = dict(spec.domain_params)
+    name, params = spec.domain, dict(spec.domain_params)
 
     def factory() -> Any:
-        try:
-            return cls(**params)
-        except TypeError as exc:
-            raise SpecError(f"bad parameters for domain {spec.domain!r}: {exc}") from exc
+        return build("domain", name, params)
 
-    factory()  # fail early, with a clear message, on bad parameters
+    factory()  # fail early, with a clear message, on a bad name or bad parameters
     return factory
 
 
@@ -148,7 +158,8 @@ def resolve_demos(spec: RunSpec, env: Any) -> Demonstrations | None:
             try:
                 k = int(demos_spec.split(":", 1)[1])
             except ValueError:
-                raise SpecError(f"demo set {demos_spec!r}: K in first:K must be an integer") from None
+                raise SpecError(f"demo set {demos_spec!r}: K in first:K must be an "
+                                "integer") from None
             demos = pooled.first_episodes(k)
         elif demos_spec in names:
             demos = pooled.select_teachers([demos_spec])
@@ -182,21 +193,12 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
             ) -> RunResult:
     """Run ``spec``; raises on failure (``run`` turns failures into stored results)."""
     t0 = time.perf_counter()
-    plugins = load_plugins()
     factory = _make_factory(spec)
     env = factory()
     ss = np.random.SeedSequence(spec.seed)
     deadline = None if spec.timeout is None else time.monotonic() + float(spec.timeout)
-    selector_cls = plugins.selectors.get(spec.selector)
-    solver_cls = plugins.solvers.get(spec.solver)
-    try:
-        solver = solver_cls(**spec.solver_params)
-    except TypeError as exc:
-        raise SpecError(f"bad parameters for solver {spec.solver!r}: {exc}") from exc
-    try:
-        selector = selector_cls(**spec.selector_params)
-    except TypeError as exc:
-        raise SpecError(f"bad parameters for selector {spec.selector!r}: {exc}") from exc
+    solver = build("solver", spec.solver, spec.solver_params)
+    selector = build("selector", spec.selector, spec.selector_params)
     demos = resolve_demos(spec, env)
 
     names = list(env.feature_names)
@@ -327,12 +329,11 @@ def _git_commit() -> str | None:
 
 def provenance(spec: RunSpec) -> dict[str, Any]:
     """What produced a result: the resolved spec, plugin origins, library versions, commit."""
-    plugins = load_plugins()
     origins = {}
     for kind, name in (("domain", spec.domain), ("selector", spec.selector),
                        ("solver", spec.solver)):
-        reg = plugins.registry(kind)
-        origins[kind] = reg.entry(name).origin.to_json() if name in reg else None
+        entry = plugin_entry(kind, name)
+        origins[kind] = None if entry is None else entry.origin.to_json()
     return {"spec": spec.to_json(), "run_id": spec.run_id, "plugins": origins,
             "versions": _library_versions(), "git_commit": _git_commit()}
 

@@ -26,10 +26,18 @@ DISABLE_ENV = "AFD_BENCH_DISABLE_PLUGINS"
 
 DEFAULT_PLUGINS = (
     "afd_bench.domains.pong",
+    "afd_bench.domains.gym",
+    "afd_bench.domains.chain",
     "afd_bench.selectors.basic",
     "afd_bench.selectors.c45_greedy",
+    "afd_bench.selectors.l1",
+    "afd_bench.selectors.mutual_info",
+    "afd_bench.selectors.mrmr",
+    "afd_bench.selectors.sklearn",
+    "afd_bench.selectors.cfs",
     "afd_bench.solvers.monte_carlo",
     "afd_bench.solvers.sarsa_lambda",
+    "afd_bench.solvers.q_learning",
     "afd_bench.solvers.direct_lfd",
     "afd_bench.solvers.teacher",
     "afd_bench.suites",
@@ -160,11 +168,19 @@ def make_plugin_manager(load_entry_points: bool | None = None) -> pluggy.PluginM
     """Build a fresh plugin manager with the built-ins and (unless disabled) entry points."""
     pm = pluggy.PluginManager(hookspecs.PROJECT)
     pm.add_hookspecs(hookspecs)
+    pm.afd_entry_point_problems = []  # type: ignore[attr-defined]
     for modname in DEFAULT_PLUGINS:
-        pm.register(importlib.import_module(modname), name=modname)
+        try:
+            module = importlib.import_module(modname)
+        except Exception as exc:  # same rule as third parties: warn, keep the rest
+            msg = (f"afd_bench built-in plugin {modname!r} failed to load: "
+                   f"{type(exc).__name__}: {exc}")
+            pm.afd_entry_point_problems.append(msg)  # type: ignore[attr-defined]
+            warnings.warn(msg, PluginLoadWarning, stacklevel=2)
+            continue
+        pm.register(module, name=modname)
     if load_entry_points is None:
         load_entry_points = os.environ.get(DISABLE_ENV, "").strip() in ("", "0")
-    pm.afd_entry_point_problems = []  # type: ignore[attr-defined]
     if load_entry_points:
         _load_entry_points(pm)
     pm.check_pending()
@@ -232,45 +248,99 @@ def collect(pm: pluggy.PluginManager) -> Plugins:
 
 
 _DEFAULT: Plugins | None = None
+_EXTRA: tuple[Any, ...] = ()
 
 
-def load_plugins(refresh: bool = False, load_entry_points: bool | None = None) -> Plugins:
-    """Return the process-wide plugin set, building it on first use (or when ``refresh``)."""
-    global _DEFAULT
+def load_plugins(refresh: bool = False, load_entry_points: bool | None = None,
+                 extra: Any = None) -> Plugins:
+    """Return the process-wide plugin set, building it on first use (or when ``refresh``).
+
+    Args:
+        refresh: rebuild the registries (e.g. after installing a plugin).
+        load_entry_points: load third-party entry points (default: unless disabled by
+            ``AFD_BENCH_DISABLE_PLUGINS``); passing it rebuilds.
+        extra: plugin modules (objects holding ``@hookimpl`` functions) to register after
+            the built-ins and entry points, without packaging them; they stay registered
+            across refreshes until ``reset_plugins()``.  Tests use it for test plugins; run
+            executors re-import them by module name (``extra_plugins()``) in worker processes.
+    """
+    global _DEFAULT, _EXTRA
+    if extra is not None and tuple(extra) != _EXTRA:
+        _EXTRA, refresh = tuple(extra), True
     if _DEFAULT is None or refresh or load_entry_points is not None:
-        _DEFAULT = collect(make_plugin_manager(load_entry_points))
+        pm = make_plugin_manager(load_entry_points)
+        for module in _EXTRA:
+            pm.register(module, name=f"extra:{getattr(module, '__name__', module)}")
+        pm.check_pending()
+        _DEFAULT = collect(pm)
     return _DEFAULT
 
 
+def extra_plugins() -> tuple[Any, ...]:
+    """The plugin modules registered with ``load_plugins(extra=...)``."""
+    return _EXTRA
+
+
 def reset_plugins() -> None:
-    """Forget the process-wide plugin set (tests call this for a fresh registry)."""
-    global _DEFAULT
-    _DEFAULT = None
+    """Forget the process-wide plugin set and any extra plugins (for a fresh registry)."""
+    global _DEFAULT, _EXTRA
+    _DEFAULT, _EXTRA = None, ()
 
 
-def _instantiate(kind: str, name: str, params: dict[str, Any]) -> Any:
-    cls = load_plugins().registry(kind).get(name)
+def split_spec(name: str) -> tuple[str, str | None]:
+    """Split ``"prefix:argument"`` (e.g. ``sklearn:pkg.Class``, ``gym:CartPole-v1``)."""
+    prefix, sep, argument = name.partition(":")
+    return (prefix, argument) if sep and prefix and argument else (name, None)
+
+
+def build(kind: str, name: str, params: dict[str, Any] | None = None) -> Any:
+    """Instantiate the ``kind`` plugin ``name`` with ``params``.
+
+    A name ``"prefix:argument"`` that is not registered as such goes to the plugin
+    registered as ``prefix`` through its ``from_spec(argument, **params)`` classmethod — how
+    ``sklearn:<dotted.path>`` selectors and ``gym:<env id>`` domains are spelled.
+    """
+    from afd_bench.errors import InputError
+
+    params = dict(params or {})
+    registry = load_plugins().registry(kind)
+    prefix, argument = split_spec(name)
+    if name in registry or argument is None:
+        cls, factory = registry.get(name), None
+    else:
+        cls = registry.get(prefix)
+        factory = getattr(cls, "from_spec", None)
+        if factory is None:
+            raise InputError(f"{kind} {prefix!r} does not take an argument after ':' "
+                             f"(got {name!r})")
     try:
-        return cls(**params)
+        return cls(**params) if factory is None else factory(argument, **params)
     except TypeError as exc:
-        from afd_bench.errors import InputError
-
         raise InputError(f"bad parameters for {kind} {name!r}: {exc}") from exc
+
+
+def plugin_entry(kind: str, name: str) -> Entry | None:
+    """The registry entry behind ``name`` (or its ``prefix:``), None if unknown."""
+    registry = load_plugins().registry(kind)
+    for candidate in (name, split_spec(name)[0]):
+        if candidate in registry:
+            return registry.entry(candidate)
+    return None
 
 
 def get_domain(name: str, **params: Any) -> Any:
     """Instantiate the domain registered as ``name``."""
-    return _instantiate("domain", name, params)
+    return build("domain", name, params)
 
 
 def get_selector(name: str, **params: Any) -> Any:
     """Instantiate the selector registered as ``name`` (e.g. ``"c45-greedy"``)."""
-    return _instantiate("selector", name, params)
+    return build("selector", name, params)
 
 
 def get_solver(name: str, **params: Any) -> Any:
     """Instantiate the solver registered as ``name`` (e.g. ``"mc"``)."""
-    return _instantiate("solver", name, params)
+    return build("solver", name, params)
 
 
 def stdlib_collisions(names: list[str]) -> list[str]:

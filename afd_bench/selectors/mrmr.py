@@ -1,0 +1,65 @@
+"""``mrmr``: minimum-redundancy maximum-relevance ordering (Peng, Long & Ding, 2005).
+
+Greedy forward order on discrete mutual information: the first feature has the highest
+I(X_j; action); each next one maximises relevance minus mean redundancy with those already
+chosen (``scheme="MID"``: I(X_j;y) - mean_s I(X_j;X_s)) or their quotient (``"MIQ"``).  The
+size is then cut like ``mutual-info``: the smallest prefix whose tree accuracy is within
+``tol`` relative accuracy of all features'.  A redundant copy of a chosen feature has
+redundancy equal to its relevance, so it sinks to the end of the order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from afd_bench.hookspecs import hookimpl
+from afd_bench.selectors.information import mutual_information
+from afd_bench.selectors.ranking import RankingSelector
+
+
+class MRMRSelector(RankingSelector):
+    """mRMR order on discrete mutual information, cut by cross-validated tree accuracy."""
+
+    name = "mrmr"
+
+    def __init__(self, *, scheme: str = "MID", tol: float = 0.02, cv: int = 10,
+                 max_features: int | None = None, min_samples_leaf: int = 1,
+                 max_depth: int | None = None, random_state: int | None = None):
+        self.scheme = scheme
+        self.tol = tol
+        self.cv = cv
+        self.max_features = max_features
+        self.min_samples_leaf = min_samples_leaf
+        self.max_depth = max_depth
+        self.random_state = random_state
+
+    def _order(self, X, y):
+        if self.scheme not in ("MID", "MIQ"):
+            raise ValueError(f"scheme must be 'MID' or 'MIQ', got {self.scheme!r}")
+        p = X.shape[1]
+        relevance = mutual_information(X, y)
+        limit = p if self.max_features is None else min(p, int(self.max_features))
+        redundancy = np.zeros(p)
+        chosen: list[int] = []
+        score_at_pick: list[float] = []
+        remaining = np.ones(p, dtype=bool)
+        for step in range(limit):
+            if step == 0:
+                crit = relevance.copy()
+            elif self.scheme == "MID":
+                crit = relevance - redundancy / step
+            else:
+                crit = relevance / np.maximum(redundancy / step, 1e-12)
+            crit = np.where(remaining, crit, -np.inf)
+            j = int(np.argmax(crit))  # first maximum: ties keep the original order
+            chosen.append(j)
+            score_at_pick.append(float(crit[j]))
+            remaining[j] = False
+            redundancy += mutual_information(X, X[:, j])
+        rest = [int(i) for i in np.flatnonzero(remaining)]
+        return np.asarray(chosen + rest), np.asarray(score_at_pick + [0.0] * len(rest))
+
+
+@hookimpl
+def afd_register_selectors(registry):
+    registry.add(MRMRSelector)

@@ -1,0 +1,51 @@
+"""Selectors that order features by a criterion and keep the shortest prefix that suffices.
+
+The size is chosen automatically, never tuned per domain: the smallest k whose first k
+features give a cross-validated decision-tree accuracy within ``tol`` relative accuracy of
+the tree on all features (see ``afd_bench.selectors.scoring``).  Folds are grouped by episode.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from afd_bench.selectors.base import DemoSelector, cv_groups
+from afd_bench.selectors.scoring import (
+    cv_accuracy,
+    default_tree,
+    grouped_folds,
+    majority_accuracy,
+    smallest_prefix,
+)
+
+
+class RankingSelector(DemoSelector):
+    """Base: subclasses implement ``_order(X, y) -> (feature order, scores)``."""
+
+    def _order(self, X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError  # pragma: no cover - interface
+
+    def _select(self, X, y, groups, episodes):
+        order, scores = self._order(X, y)
+        self.ranking_ = np.asarray(order, dtype=np.int64)
+        self.scores_ = np.asarray(scores, dtype=float)
+        mask = np.zeros(X.shape[1], dtype=bool)
+        if len(np.unique(y)) < 2:
+            mask[order[:1]] = True  # nothing to predict: keep the top-ranked feature only
+            self.trace_ = {"order": order[:1].tolist(), "prefixes": [], "reason": "one action"}
+            return mask
+        folds = grouped_folds(y, cv_groups(len(y), groups, episodes), self.cv)
+
+        def make():
+            return default_tree(self.random_state, min_samples_leaf=self.min_samples_leaf,
+                                max_depth=self.max_depth)
+
+        base = majority_accuracy(y, folds)
+        full = cv_accuracy(X, y, range(X.shape[1]), folds, make)
+        k, prefixes = smallest_prefix(list(order), lambda f: cv_accuracy(X, y, f, folds, make),
+                                      full - base, self.tol, base, self.max_features)
+        mask[np.asarray(order[:k], dtype=np.int64)] = True
+        self.trace_ = {"order": [int(i) for i in order], "scores": [float(s) for s in scores],
+                       "majority_accuracy": base, "full_accuracy": full, "prefixes": prefixes,
+                       "k": int(k)}
+        return mask

@@ -1,0 +1,52 @@
+"""The Gymnasium adapter: discrete envs become factored domains."""
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from afd_bench.domains.gym import GymDomain
+from afd_bench.errors import InputError
+from afd_bench.plugins import build
+
+
+def test_taxi_is_factored_by_decode():
+    d = build("domain", "gym:Taxi-v4")
+    assert d.cardinalities == (5, 5, 5, 4)
+    obs, _ = d.reset(seed=3)
+    assert list(d.env.unwrapped.decode(int(d.env.unwrapped.s))) == obs.tolist()
+    check_env(d, skip_render_check=True)
+
+
+def test_tuple_and_discrete_spaces():
+    assert GymDomain("Blackjack-v1").cardinalities == (32, 11, 2)
+    d = GymDomain("FrozenLake-v1", feature_names=["cell"])
+    assert d.feature_names == ("cell",) and d.max_steps == 100
+
+
+def test_exploring_start_reaches_real_states_deterministically():
+    d = GymDomain("FrozenLake-v1", make_kwargs={"is_slippery": False})
+    starts = {int(d.reset(seed=s, options={"exploring_start": True})[0][0]) for s in range(40)}
+    assert len(starts) > 2 and 0 in starts
+    holes = {5, 7, 11, 12, 15}  # terminal cells are never a start
+    assert not starts & holes
+    a = [d.reset(seed=9, options={"exploring_start": True})[0].tolist() for _ in range(2)]
+    assert a[0] == a[1]
+
+
+def test_unsupported_env_is_a_clear_error():
+    with pytest.raises(InputError, match="observation space"):
+        GymDomain("CartPole-v1")
+    with pytest.raises(InputError, match="cannot make"):
+        GymDomain("NoSuchEnv-v0")
+
+
+def test_mc_solves_deterministic_frozen_lake():
+    from afd_bench.experiment import RunSpec, run
+
+    spec = RunSpec(domain="gym:FrozenLake-v1", selector="all", solver="mc", demos="none",
+                   domain_params={"make_kwargs": {"is_slippery": False}},
+                   budget={"episodes": 3000}, evaluation={"every": 50, "episodes": 1})
+    result = run(spec)
+    assert result.status == "ok", result.error
+    assert result.metrics["final_mean"] == pytest.approx(1.0)
+    assert np.isfinite(result.metrics["episodes"])

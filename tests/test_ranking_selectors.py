@@ -1,0 +1,128 @@
+"""l1, mutual-info, mrmr and the scikit-learn adapter on data whose answer is known."""
+
+import numpy as np
+import pytest
+
+from afd_bench.errors import InputError
+from afd_bench.selectors.information import (
+    column_entropies,
+    mutual_information,
+    symmetric_uncertainty,
+)
+from afd_bench.selectors.l1 import L1Selector
+from afd_bench.selectors.mrmr import MRMRSelector
+from afd_bench.selectors.mutual_info import MutualInfoSelector
+from afd_bench.selectors.sklearn import MlxtendSFS, SklearnSelector
+
+
+def two_feature_problem(seed=0, n=2400, p=8, copy=True):
+    """Action = f(x0, x1) with 5% noise; x5 is an exact copy of x0 when ``copy``."""
+    rng = np.random.default_rng(seed)
+    X = rng.integers(0, 4, (n, p))
+    if copy:
+        X[:, 5] = X[:, 0]
+    y = (X[:, 0] > 1).astype(int) * 2 + (X[:, 1] > 1)
+    noise = rng.random(n) < 0.05
+    y[noise] = rng.integers(0, 4, noise.sum())
+    episodes = np.arange(n) // 40
+    return X, y, episodes
+
+
+def selected(sel):
+    return set(np.flatnonzero(sel.get_support()).tolist())
+
+
+def test_entropy_and_mi_by_hand():
+    X = np.array([[0, 0], [0, 1], [1, 0], [1, 1]])
+    y = np.array([0, 0, 1, 1])
+    assert np.allclose(column_entropies(X), [1.0, 1.0])
+    # x0 determines y: I = H(y) = 1 bit; x1 is independent of y: I = 0.
+    assert np.allclose(mutual_information(X, y), [1.0, 0.0])
+    assert np.allclose(symmetric_uncertainty(X, y), [1.0, 0.0])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_mrmr_keeps_relevant_once(seed):
+    X, y, ep = two_feature_problem(seed)
+    sel = MRMRSelector(random_state=0).fit(X, y, episodes=ep)
+    chosen = selected(sel)
+    assert 1 in chosen and len(chosen & {0, 5}) == 1, chosen
+    assert len(chosen) == 2
+    assert sel.trace_["k"] == 2
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_mutual_info_finds_relevant(seed):
+    X, y, ep = two_feature_problem(seed, copy=False)
+    sel = MutualInfoSelector(random_state=0).fit(X, y, episodes=ep)
+    assert selected(sel) == {0, 1}
+    assert list(sel.ranking_[:2]) in ([0, 1], [1, 0])
+
+
+def test_mutual_info_is_not_redundancy_aware():
+    # A copy of the top feature ties with it in MI, so plain MI ranking keeps both: the
+    # reason mrmr exists.
+    X, y, ep = two_feature_problem(0)
+    chosen = selected(MutualInfoSelector(random_state=0).fit(X, y, episodes=ep))
+    assert {0, 1} <= chosen
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_l1_finds_relevant_and_chooses_c(seed):
+    X, y, ep = two_feature_problem(seed, copy=False)
+    sel = L1Selector(random_state=0).fit(X, y, episodes=ep)
+    assert selected(sel) == {0, 1}
+    path = sel.trace_["path"]
+    assert path[0]["n_kept"] <= path[-1]["n_kept"]  # weaker penalty keeps at least as many
+    assert sel.C_ in [e["C"] for e in path]
+
+
+def test_constant_action_keeps_one_feature():
+    X, _, ep = two_feature_problem(0)
+    y = np.zeros(len(X), dtype=int)
+    for cls in (MutualInfoSelector, MRMRSelector, L1Selector):
+        assert cls().fit(X, y, episodes=ep).get_support().sum() == 1
+
+
+def test_adapter_select_k_best_and_mlxtend():
+    X, y, ep = two_feature_problem(0, copy=False)
+    kbest = SklearnSelector.from_spec(
+        "sklearn.feature_selection.SelectKBest", k=2,
+        score_func={"function": "sklearn.feature_selection.mutual_info_classif"}).fit(X, y)
+    assert selected(kbest) == {0, 1}
+    sfs = SklearnSelector.from_spec(
+        "mlxtend.feature_selection.SequentialFeatureSelector",
+        estimator={"class": "sklearn.tree.DecisionTreeClassifier",
+                   "params": {"criterion": "entropy", "random_state": 0}},
+        k_features=2, forward=True,
+        cv={"class": "sklearn.model_selection.GroupKFold", "params": {"n_splits": 3}},
+    ).fit(X, y, episodes=ep)
+    assert selected(sfs) == {0, 1}
+    assert sfs.trace_[0]["n_features"] == 2
+
+
+def test_ready_made_mlxtend_entry_is_backward_and_grouped():
+    X, y, ep = two_feature_problem(0, n=1200, p=5, copy=False)
+    sel = MlxtendSFS(cv=4, random_state=0).fit(X, y, episodes=ep)
+    assert selected(sel) == {0, 1}
+    sizes = [e["n_features"] for e in sel.trace_]
+    assert sizes[0] == 5 and min(sizes) == 1  # backward from all features
+
+
+def test_adapter_errors_are_clear():
+    X, y, _ = two_feature_problem(0, n=200)
+    with pytest.raises(InputError, match="cannot import"):
+        SklearnSelector.from_spec("no_such_pkg.Thing").fit(X, y)
+    with pytest.raises(InputError, match="no attribute"):
+        SklearnSelector.from_spec("sklearn.feature_selection.NoSuch").fit(X, y)
+    with pytest.raises(InputError, match="not a feature selector"):
+        SklearnSelector.from_spec("sklearn.tree.DecisionTreeClassifier").fit(X, y)
+
+
+def test_adapter_spec_resolves_through_registry():
+    from afd_bench.plugins import build
+
+    sel = build("selector", "sklearn:sklearn.feature_selection.SelectKBest", {"k": 3})
+    assert isinstance(sel, SklearnSelector) and sel.params == {"k": 3}
+    with pytest.raises(InputError, match="does not take an argument"):
+        build("selector", "mrmr:x", {})
