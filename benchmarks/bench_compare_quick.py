@@ -1,0 +1,57 @@
+"""Wall time of ``afd-bench compare`` at quick scale against its budget.
+
+Usage::
+
+    python benchmarks/bench_compare_quick.py --domain pong --budget 180 --jobs 2
+
+Runs the command-line job in a fresh output folder (so nothing is resumed), as a user
+would, and prints the wall time, the ratio to the budget (the issue's goal: under 3 minutes
+for Pong on 2 cores, under 5 for Frogger) and the runs' status counts from the store.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--domain", default="pong")
+    ap.add_argument("--budget", type=float, default=180.0, help="seconds allowed")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--scale", default="quick")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "results"
+        cmd = [sys.executable, "-m", "afd_bench", "compare", "--domain", args.domain,
+               "--scale", args.scale, "--jobs", str(args.jobs), "-o", str(out)]
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        wall = time.perf_counter() - t0
+        report = subprocess.run([sys.executable, "-m", "afd_bench", "report", str(out),
+                                 "--format", "json"], capture_output=True, text=True,
+                                check=False)
+        runs = json.loads(report.stdout) if report.returncode == 0 else []
+    status: dict[str, int] = {}
+    for r in runs:
+        status[r["status"]] = status.get(r["status"], 0) + 1
+    print(f"command      : afd-bench compare --domain {args.domain} --scale {args.scale} "
+          f"--jobs {args.jobs}")
+    print(f"exit code    : {proc.returncode}")
+    print(f"runs         : {status}")
+    print(f"wall seconds : {wall:.1f}")
+    print(f"budget       : {args.budget:.0f} s  -> ratio {wall / args.budget:.2f} "
+          f"({'within' if wall <= args.budget else 'OVER'} budget)")
+    if proc.returncode != 0:
+        print(proc.stderr[-2000:], file=sys.stderr)
+    return 0 if proc.returncode == 0 and wall <= args.budget else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
