@@ -1,0 +1,493 @@
+"""Report tables as pandas DataFrames, built from a list of ``RunResult``.
+
+- :func:`runs_table` — one row per run with the fields of ``afd-bench report --format json``;
+- :func:`groups` — runs split by (domain, demo set); runs with demo set ``none`` (methods that
+  need no demonstrations) join every demo set of their domain;
+- :func:`comparison_table` — per (domain, demo set): teachers, RL alone, direct LfD and AfD
+  (each selector × solver), the metric's mean with a 95% Student-t CI over seeds, seeds ok and
+  failed, median episodes to converge (and to reach ``max_return``), features selected,
+  selection time, and the paper's figure where one matches (:mod:`afd_bench.reports.paper`);
+  :func:`format_comparison` turns it into display strings;
+- :func:`feature_frequency` — for each selector, in how many seeds it kept each feature;
+- :func:`markov_break_table` — the ``chain`` domain (the paper's Fig. 1): abstraction ×
+  solver, how often the optimal policy was learned;
+- :func:`failed_runs_table` — failed and timed-out runs with their one-line errors.
+
+Numeric tables keep numbers (NaN where undefined); formatting is a separate step.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import Counter, defaultdict
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from afd_bench.reports import stats
+from afd_bench.reports.paper import markov_claim, paper_figure
+
+__all__ = [
+    "RUN_FIELDS",
+    "run_label",
+    "row_kind",
+    "method_rows",
+    "run_record",
+    "runs_table",
+    "groups",
+    "domain_max_return",
+    "comparison_table",
+    "format_comparison",
+    "feature_frequency",
+    "feature_frequency_wide",
+    "markov_break_table",
+    "format_markov",
+    "failed_runs_table",
+    "format_value",
+    "first_line",
+]
+
+#: Fields of one run in the JSON and CSV outputs, in order.
+RUN_FIELDS = (
+    "run_id", "experiment", "label", "domain", "demos", "selector", "solver", "seed", "scale",
+    "status", "error", "metric", "final_mean", "episodes", "episodes_to_converge",
+    "episodes_to_max", "steps", "steps_to_converge", "policy_size", "selected_features",
+    "n_selected", "selection_seconds", "solver_seconds", "wall_seconds", "n_demo_samples",
+    "n_demo_episodes",
+)
+
+KIND_ORDER = {"teacher": 0, "rl": 1, "lfd": 2, "afd": 3}
+NON_RL_SOLVERS = ("teacher", "direct-lfd")
+MARKOV_DOMAIN = "chain"
+
+
+def row_kind(spec: Any) -> str:
+    """The comparison-table row kind of a run: ``teacher``, ``rl``, ``lfd`` or ``afd``."""
+    if spec.solver == "teacher":
+        return "teacher"
+    if spec.selector == "all":
+        return "lfd" if spec.solver == "direct-lfd" else "rl"
+    return "afd"
+
+
+def run_label(spec: Any) -> str:
+    """The row label: the spec's ``label`` if it has one, else derived from selector/solver."""
+    label = getattr(spec, "label", "") or ""
+    if label:
+        return str(label)
+    kind = row_kind(spec)
+    if kind == "teacher":
+        return "Teacher"
+    if kind == "lfd":
+        return "Direct LfD"
+    if kind == "rl":
+        return f"RL alone ({spec.solver})"
+    return f"AfD {spec.selector} + {spec.solver}"
+
+
+def first_line(text: Any) -> str:
+    """The first non-empty line of an error text (no traceback)."""
+    for line in str(text or "").splitlines():
+        if line.strip():
+            return line.strip()
+    return ""
+
+
+def _num(v: Any) -> Any:
+    """A JSON-safe number: NaN/inf become None, numpy scalars plain Python."""
+    if v is None:
+        return None
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def run_record(result: Any) -> dict[str, Any]:
+    """One run as a flat dict with the fields of :data:`RUN_FIELDS`."""
+    spec, m = result.spec, result.metrics or {}
+    rec: dict[str, Any] = {
+        "run_id": result.run_id,
+        "experiment": str(getattr(spec, "experiment", "") or ""),
+        "label": run_label(spec),
+        "domain": spec.domain,
+        "demos": spec.demos,
+        "selector": spec.selector,
+        "solver": spec.solver,
+        "seed": int(spec.seed),
+        "scale": spec.scale,
+        "status": result.status,
+        "error": result.error,
+        "selected_features": list(result.selected_features or []),
+    }
+    for key in RUN_FIELDS:
+        if key not in rec:
+            rec[key] = _num(m.get(key))
+    if rec["n_selected"] is None and result.status == "ok":
+        rec["n_selected"] = len(rec["selected_features"])
+    return {k: rec[k] for k in RUN_FIELDS}
+
+
+def runs_table(results: Iterable[Any]) -> pd.DataFrame:
+    """One row per run (columns :data:`RUN_FIELDS`), in the given order."""
+    return pd.DataFrame([run_record(r) for r in results], columns=list(RUN_FIELDS))
+
+
+def groups(results: Iterable[Any]) -> dict[tuple[str, str], list[Any]]:
+    """Runs by (domain, demo set), sorted by domain then demo set.
+
+    Runs whose demo set is ``none`` join every other demo set of their domain (RL alone does
+    not depend on the demonstrations); a domain with only such runs gets a ``none`` group.
+    """
+    by: dict[tuple[str, str], list[Any]] = defaultdict(list)
+    loose: dict[str, list[Any]] = defaultdict(list)
+    for r in results:
+        if r.spec.demos == "none":
+            loose[r.spec.domain].append(r)
+        else:
+            by[(r.spec.domain, r.spec.demos)].append(r)
+    for domain, runs in loose.items():
+        keys = [k for k in by if k[0] == domain]
+        for k in keys or [(domain, "none")]:
+            by[k].extend(runs)
+    return {k: by[k] for k in sorted(by, key=lambda k: (k[0], _demo_order(k[1])))}
+
+
+def _demo_order(demos: str) -> tuple[int, str]:
+    return ({"all": 0, "best": 1}.get(demos, 2), demos)
+
+
+def _domain_attr(domain: str, name: str) -> Any:
+    """A class attribute of the registered domain, best effort (None if unavailable)."""
+    try:
+        from afd_bench.plugins import load_plugins
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            reg = load_plugins().domains
+            return getattr(reg.get(domain), name, None) if domain in reg else None
+    except Exception:  # the report must render without a working registry
+        return None
+
+
+def domain_max_return(domain: str, runs: Sequence[Any] = ()) -> float | None:
+    """The domain's ``max_return``: from the runs' info/metrics, else its registered class.
+
+    The registry lookup is best effort (an unknown or unloadable domain gives None).
+    """
+    for r in runs:
+        for src in (r.metrics or {}, r.info or {}):
+            v = src.get("max_return") if isinstance(src, Mapping) else None
+            if isinstance(v, int | float) and math.isfinite(v):
+                return float(v)
+    v = _domain_attr(domain, "max_return")
+    return float(v) if isinstance(v, int | float) and math.isfinite(v) else None
+
+
+def _metric_of(runs: Sequence[Any]) -> str:
+    """The group's metric: what its ok runs report, else the registered domain's."""
+    names = Counter(str(r.metrics.get("metric")) for r in runs
+                    if r.status == "ok" and r.metrics and r.metrics.get("metric"))
+    if names:
+        return names.most_common(1)[0][0]
+    metric = _domain_attr(runs[0].spec.domain, "metric") if runs else None
+    return metric if isinstance(metric, str) and metric else "return"
+
+
+def method_rows(runs: Sequence[Any]) -> list[tuple[str, list[Any]]]:
+    """The rows of a comparison table: (method label, its runs), in table order.
+
+    Rows are ordered teacher, RL alone, direct LfD, AfD, then by label.  When the group mixes
+    runs of several experiments, each row is one (label, experiment) and the label says which.
+    """
+    by: dict[tuple[int, str, str], list[Any]] = defaultdict(list)
+    for r in runs:
+        key = (KIND_ORDER[row_kind(r.spec)], run_label(r.spec),
+               str(getattr(r.spec, "experiment", "") or ""))
+        by[key].append(r)
+    several = len({k[2] for k in by}) > 1
+    return [(f"{label} [{exp}]" if several and exp else label, by[(o, label, exp)])
+            for (o, label, exp) in sorted(by)]
+
+
+def _teacher_range(ok: Sequence[Any]) -> tuple[float, float, str] | None:
+    """(worst, best, best name) over the per-teacher means across seeds, if reported."""
+    scores: dict[str, list[float]] = defaultdict(list)
+    for r in ok:
+        per = (r.info or {}).get("per_teacher") or {}
+        if isinstance(per, Mapping):
+            for name, v in per.items():
+                if isinstance(v, int | float) and math.isfinite(v):
+                    scores[str(name)].append(float(v))
+    if not scores:
+        return None
+    means = {n: float(np.mean(v)) for n, v in scores.items()}
+    best = max(sorted(means), key=lambda n: means[n])
+    return min(means.values()), means[best], best
+
+
+def comparison_table(runs: Sequence[Any], domain: str | None = None,
+                     demos: str | None = None, max_return: float | None = None,
+                     confidence: float = 0.95) -> pd.DataFrame:
+    """The comparison table of one (domain, demo set) group; one row per method.
+
+    Columns: ``method, kind, selector, solver, experiment, metric, mean, ci_low, ci_high,
+    n_ok, n_failed, episodes_to_converge, n_converged, episodes_to_max, n_max,
+    steps_to_converge, features, selection_seconds, key_features_kept, teacher_low,
+    teacher_high, best_teacher, n_demo_samples, paper, paper_source, has_max``.  The metric
+    is in the domain's units (success rate as a fraction); medians are over the ok runs that
+    have the value (a run that never converged has none; ``n_converged`` counts those that did).
+    """
+    if not runs:
+        return pd.DataFrame()
+    domain = domain or runs[0].spec.domain
+    demos = demos or runs[0].spec.demos
+    metric = _metric_of(runs)
+    has_max = max_return is not None or any(
+        (r.metrics or {}).get("episodes_to_max") is not None for r in runs)
+    out = []
+    for method, rs in method_rows(runs):
+        ok = [r for r in rs if r.status == "ok"]
+        spec = rs[0].spec
+        experiment = str(getattr(spec, "experiment", "") or "")
+        kind = row_kind(spec)
+        m = [r.metrics for r in ok]
+        iv = stats.mean_ci([x.get("final_mean") for x in m], confidence)
+        conv = stats.finite(x.get("episodes_to_converge") for x in m)
+        top = stats.finite(x.get("episodes_to_max") for x in m)
+        keys = [x.get("key_features_kept") for x in m if x.get("key_features_kept") is not None]
+        trange = _teacher_range(ok) if kind == "teacher" else None
+        fig = paper_figure(domain, demos, kind, spec.selector, spec.solver)
+        out.append({
+            "method": method, "kind": kind, "selector": spec.selector, "solver": spec.solver,
+            "experiment": experiment, "metric": metric,
+            "mean": iv.mean, "ci_low": iv.low, "ci_high": iv.high,
+            "n_ok": len(ok), "n_failed": len(rs) - len(ok),
+            "episodes_to_converge": stats.median(conv), "n_converged": int(conv.size),
+            "episodes_to_max": stats.median(top), "n_max": int(top.size),
+            "steps_to_converge": stats.median(x.get("steps_to_converge") for x in m),
+            "features": stats.median(x.get("n_selected") for x in m),
+            "selection_seconds": stats.median(x.get("selection_seconds") for x in m),
+            "key_features_kept": stats.median(len(k) for k in keys) if keys else float("nan"),
+            "teacher_low": trange[0] if trange else float("nan"),
+            "teacher_high": trange[1] if trange else float("nan"),
+            "best_teacher": trange[2] if trange else "",
+            "n_demo_samples": stats.median(x.get("n_demo_samples") for x in m),
+            "paper": fig.text if fig else "", "paper_source": fig.source if fig else "",
+            "has_max": has_max,
+        })
+    return pd.DataFrame(out)
+
+
+def format_value(v: Any, metric: str = "return") -> str:
+    """A metric value for display: success rate in %, returns with sensible digits."""
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return "–"
+    if not math.isfinite(f):
+        return "–"
+    if metric == "success_rate":
+        return f"{100.0 * f:.1f}%"
+    return f"{f:.{_decimals(f)}f}"
+
+
+def _decimals(f: float) -> int:
+    """Digits after the point for a return of this size (0 from 100 up, 1 from 10, else 2)."""
+    return 0 if abs(f) >= 100 else 1 if abs(f) >= 10 else 2
+
+
+def _interval(mean: float, low: float, high: float, n: int, metric: str) -> str:
+    """``mean ± half-width`` (the half-width with the mean's precision; % points for rates)."""
+    if n == 0 or not math.isfinite(mean):
+        return "–"
+    text = format_value(mean, metric)
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return f"{text} (1 seed)"
+    half = (high - low) / 2.0
+    if metric == "success_rate":
+        return f"{text} ± {100.0 * half:.1f}"
+    return f"{text} ± {half:.{_decimals(mean)}f}"
+
+
+def _count(median: float, k: int, n: int, trained: bool) -> str:
+    if not trained:
+        return "–"
+    if k == 0:
+        return f"never (0/{n})" if n else "–"
+    return f"{median:.0f} ({k}/{n})"
+
+
+METRIC_TITLES = {"success_rate": "Success rate", "return": "Return"}
+
+
+def format_comparison(df: pd.DataFrame) -> pd.DataFrame:
+    """Display strings for a :func:`comparison_table` (column names are the headings)."""
+    if df.empty:
+        return pd.DataFrame()
+    metric = str(df["metric"].iloc[0])
+    title = f"{METRIC_TITLES.get(metric, metric)} (mean ± 95% CI)"
+    has_max = bool(df["has_max"].iloc[0])
+    rows = []
+    for r in df.to_dict("records"):
+        trained = r["kind"] in ("rl", "afd")
+        notes = []
+        if r["kind"] == "teacher" and math.isfinite(r["teacher_low"]):
+            notes.append(f"per teacher {format_value(r['teacher_low'], metric)}–"
+                         f"{format_value(r['teacher_high'], metric)} (best: {r['best_teacher']})")
+        if math.isfinite(r["key_features_kept"]) and r["kind"] == "afd":
+            notes.append(f"key features kept: {r['key_features_kept']:.0f}")
+        row = {
+            "Method": r["method"],
+            title: _interval(r["mean"], r["ci_low"], r["ci_high"], r["n_ok"], metric),
+            "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
+            "Episodes to converge (median)": _count(r["episodes_to_converge"],
+                                                    r["n_converged"], r["n_ok"], trained),
+        }
+        if has_max:
+            row["Episodes to max (median)"] = _count(r["episodes_to_max"], r["n_max"],
+                                                     r["n_ok"], trained)
+        row["Features (median)"] = ("–" if not math.isfinite(r["features"])
+                                    else f"{r['features']:.0f}")
+        row["Selection time (s)"] = ("–" if r["kind"] != "afd"
+                                     or not math.isfinite(r["selection_seconds"])
+                                     else f"{r['selection_seconds']:.2f}")
+        row["Paper"] = f"{r['paper']} ({r['paper_source']})" if r["paper"] else ""
+        row["Notes"] = "; ".join(notes)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _selection_by_seed(runs: Sequence[Any]) -> dict[str, dict[int, list[str]]]:
+    """For each selector: its feature selection per seed (AfD runs only, first ok run)."""
+    out: dict[str, dict[int, list[str]]] = defaultdict(dict)
+    for r in runs:
+        if r.status != "ok" or row_kind(r.spec) != "afd":
+            continue
+        out[r.spec.selector].setdefault(int(r.spec.seed), list(r.selected_features or []))
+    return {k: out[k] for k in sorted(out)}
+
+
+def feature_frequency(runs: Sequence[Any]) -> pd.DataFrame:
+    """How often each selector kept each feature across seeds (long format).
+
+    Columns ``selector, feature, count, n_seeds, fraction, key``; ``key`` marks features that
+    some run reported among the domain's key features.  Sorted by selector, then most
+    frequent first, then name.
+    """
+    key: set[str] = set()
+    for r in runs:
+        kept = (r.metrics or {}).get("key_features_kept")
+        if r.status == "ok" and kept:
+            key.update(str(k) for k in kept)
+    rows = []
+    for selector, seeds in _selection_by_seed(runs).items():
+        counts = Counter(f for feats in seeds.values() for f in set(feats))
+        n = len(seeds)
+        for feat, c in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])):
+            rows.append({"selector": selector, "feature": feat, "count": c, "n_seeds": n,
+                         "fraction": c / n, "key": feat in key})
+    return pd.DataFrame(rows, columns=["selector", "feature", "count", "n_seeds", "fraction",
+                                       "key"])
+
+
+def feature_frequency_wide(freq: pd.DataFrame) -> pd.DataFrame:
+    """Features × selectors with ``count/n_seeds`` strings (most often chosen first)."""
+    if freq.empty:
+        return pd.DataFrame()
+    selectors = sorted(freq["selector"].unique())
+    totals = freq.groupby("feature")["count"].sum()
+    feats = sorted(totals.index, key=lambda f: (-totals[f], f))
+    n_by = freq.groupby("selector")["n_seeds"].first()
+    key = set(freq.loc[freq["key"], "feature"])
+    rows = []
+    for f in feats:
+        row = {"Feature": f + (" (key)" if f in key else "")}
+        sub = freq[freq["feature"] == f].set_index("selector")["count"]
+        for s in selectors:
+            row[s] = f"{int(sub.get(s, 0))}/{int(n_by[s])}"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _optimal(r: Any, best: float | None) -> bool | None:
+    flag = (r.info or {}).get("optimal")
+    if isinstance(flag, bool | np.bool_):
+        return bool(flag)
+    v = (r.metrics or {}).get("final_mean")
+    if best is None or v is None or not math.isfinite(float(v)):
+        return None
+    return float(v) >= best - 1e-9 * max(1.0, abs(best))
+
+
+def markov_break_table(runs: Sequence[Any], max_return: float | None = None,
+                       confidence: float = 0.95) -> pd.DataFrame:
+    """The Markov-break table of the ``chain`` domain (paper Fig. 1).
+
+    Rows: abstraction (``selected`` subset vs ``all`` features) × RL solver.  ``optimal`` per
+    run is ``info["optimal"]`` when the solver reports it, else ``final_mean`` reaching the
+    best achievable return (``max_return``, or the best final mean of any chain run).
+    Columns: ``abstraction, selector, solver, features, n_ok, n_failed, n_optimal,
+    optimal_rate, mean, ci_low, ci_high, paper``.
+    """
+    chain = [r for r in runs if r.spec.domain == MARKOV_DOMAIN
+             and r.spec.solver not in NON_RL_SOLVERS]
+    if not chain:
+        return pd.DataFrame()
+    best = max_return
+    if best is None:
+        vals = stats.finite((r.metrics or {}).get("final_mean") for r in chain
+                            if r.status == "ok")
+        best = float(vals.max()) if vals.size else None
+    by: dict[tuple[int, str, str], list[Any]] = defaultdict(list)
+    for r in chain:
+        abstraction = "all" if r.spec.selector == "all" else "selected"
+        by[(0 if abstraction == "selected" else 1, r.spec.selector, r.spec.solver)].append(r)
+    rows = []
+    for (order, selector, solver), rs in sorted(by.items()):
+        abstraction = "selected" if order == 0 else "all"
+        ok = [r for r in rs if r.status == "ok"]
+        flags = [f for f in (_optimal(r, best) for r in ok) if f is not None]
+        iv = stats.mean_ci([(r.metrics or {}).get("final_mean") for r in ok], confidence)
+        feats = Counter(tuple(r.selected_features or ()) for r in ok)
+        rows.append({
+            "abstraction": abstraction, "selector": selector, "solver": solver,
+            "features": ", ".join(feats.most_common(1)[0][0]) if feats else "",
+            "n_ok": len(ok), "n_failed": len(rs) - len(ok), "n_optimal": sum(flags),
+            "optimal_rate": (sum(flags) / len(flags)) if flags else float("nan"),
+            "mean": iv.mean, "ci_low": iv.low, "ci_high": iv.high,
+            "paper": markov_claim(solver, abstraction),
+        })
+    return pd.DataFrame(rows)
+
+
+def format_markov(df: pd.DataFrame) -> pd.DataFrame:
+    """Display strings for a :func:`markov_break_table`."""
+    rows = []
+    for r in df.to_dict("records"):
+        where = (f"selected subset ({r['selector']}: {r['features']})"
+                 if r["abstraction"] == "selected" else "all features")
+        rate = ("–" if not math.isfinite(r["optimal_rate"])
+                else f"{100 * r['optimal_rate']:.0f}% ({r['n_optimal']}/{r['n_ok']})")
+        rows.append({
+            "Abstraction": where, "Solver": r["solver"], "Optimal policy": rate,
+            "Return (mean ± 95% CI)": _interval(r["mean"], r["ci_low"], r["ci_high"],
+                                                r["n_ok"], "return"),
+            "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
+            "Paper (Fig. 1)": r["paper"],
+        })
+    return pd.DataFrame(rows)
+
+
+def failed_runs_table(runs: Iterable[Any]) -> pd.DataFrame:
+    """Runs that did not finish ok: ``run_id, method, domain, demos, seed, status, error``."""
+    rows = [{"run_id": r.run_id, "method": run_label(r.spec), "domain": r.spec.domain,
+             "demos": r.spec.demos, "seed": int(r.spec.seed), "status": r.status,
+             "error": first_line(r.error) or r.status}
+            for r in runs if r.status != "ok"]
+    return pd.DataFrame(rows, columns=["run_id", "method", "domain", "demos", "seed", "status",
+                                       "error"])

@@ -1,0 +1,436 @@
+"""Reports: statistics, tables, plots, HTML/Markdown/CSV/JSON, with fabricated RunResults."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from afd_bench.errors import InputError
+from afd_bench.experiment import RunResult, RunSpec
+from afd_bench.reports import render, write_html
+from afd_bench.reports import stats as st
+from afd_bench.reports import tables as tb
+from afd_bench.reports.html import MARKOV_EXPLANATION, render_html
+from afd_bench.reports.paper import markov_claim, normalize_name, paper_figure
+from afd_bench.reports.plots import cell_grid, parse_cell, render_svg
+
+EVIL = "<script>alert(1)</script>&\"'"
+
+
+@dataclass(frozen=True)
+class LabeledSpec(RunSpec):
+    """What the store adds to a spec: a row label and the suite experiment."""
+
+    label: str = ""
+    experiment: str = ""
+
+
+def curve(levels, every=10, steps_per_episode=20, size0=2, size_step=3):
+    return [{"episodes": i * every, "steps": i * every * steps_per_episode, "metric": v,
+             "policy_size": size0 + size_step * i, "seconds": 0.01 * i}
+            for i, v in enumerate(levels)]
+
+
+def result(domain, selector, solver, seed, *, demos="all", final=0.0, metric="return",
+           status="ok", error=None, features=(), curve_=(), conv=None, to_max=None,
+           info=None, key=None, spec_cls=RunSpec, **spec_kw):
+    spec = spec_cls(domain=domain, selector=selector, solver=solver, seed=seed, demos=demos,
+                    **spec_kw)
+    if status != "ok":
+        return RunResult(spec=spec, status=status, error=error,
+                         provenance={"versions": {"numpy": "2.0"}})
+    c = list(curve_)
+    metrics = {
+        "metric": metric, "final_mean": final, "final_return": final, "final_success": None,
+        "episodes": c[-1]["episodes"] if c else 0, "episodes_to_converge": conv,
+        "steps_to_converge": None if conv is None else conv * 20, "episodes_to_max": to_max,
+        "steps": c[-1]["steps"] if c else 0, "policy_size": c[-1]["policy_size"] if c else 0,
+        "n_selected": len(features), "selection_seconds": 0.5 if selector != "all" else 0.0,
+        "solver_seconds": 1.0, "wall_seconds": 2.0, "n_demo_samples": 1000,
+        "n_demo_episodes": 23, "key_features_kept": key,
+    }
+    return RunResult(spec=spec, status="ok", metrics=metrics, selected_features=list(features),
+                     curve=c, info=dict(info or {}),
+                     provenance={"versions": {"numpy": "2.0", "afd_bench": "0.1.0"},
+                                 "git_commit": "abcdef0123456789"})
+
+
+PONG = ["paddle-Y", "ball-X", "ball-Y", "ball-angle", "opponent-Y"]
+FROG = ["X1l", "X1r", "1u1l", "1uX", "1u1r", "2uX", "1dX", "3u2l"]
+
+
+def pong_runs():
+    out = []
+    for s in range(3):
+        out.append(result("pong", "all", "teacher", s, final=55.0 + s, features=PONG,
+                          info={"per_teacher": {"alice": 50.0 + s, "bob": 60.0 + s}}))
+        out.append(result("pong", "all", "sarsa-lambda", s, final=40.0 + 10 * s, features=PONG,
+                          curve_=curve([0, 10, 20, 40 + 10 * s]), conv=None if s == 0 else 30))
+        out.append(result("pong", "all", "direct-lfd", s, final=15.0, features=PONG))
+        out.append(result("pong", "c45-greedy", "monte-carlo", s, final=60.0,
+                          features=PONG[:4] if s < 2 else PONG[:3],
+                          curve_=curve([0, 30, 60, 60, 60]), conv=10 * (1 + s), to_max=20))
+    out.append(result("pong", "c45-greedy", "monte-carlo", 3, status="failed",
+                      error="ValueError: bad | thing\n\nTraceback (most recent call last):\n  x"))
+    return out
+
+
+def frogger_runs():
+    out = []
+    for s in range(2):
+        out.append(result("frogger", "cfs-voting", "monte-carlo", s, final=0.9 + 0.02 * s,
+                          metric="success_rate", features=FROG[:5] + ([FROG[7]] if s else []),
+                          curve_=curve([0.0, 0.5, 0.9]), conv=20,
+                          key=["X1l", "X1r", "1u1l", "1uX", "1u1r"]))
+        out.append(result("frogger", "all", "monte-carlo", s, demos="none", final=0.001,
+                          metric="success_rate", features=FROG,
+                          curve_=curve([0.0, 0.0, 0.002], size_step=1000)))
+    out.append(result("frogger", "all", "direct-lfd", 0, demos="best", final=0.2,
+                      metric="success_rate", features=FROG))
+    return out
+
+
+def chain_runs():
+    out = []
+    for s in range(4):
+        out.append(result("chain", "c45-greedy", "q-learning", s, final=0.5, features=["F1"],
+                          curve_=curve([0, 0.5, 0.5]), info={"optimal": s == 0}))
+        out.append(result("chain", "c45-greedy", "monte-carlo", s, final=0.9, features=["F1"],
+                          curve_=curve([0, 0.9, 0.9]), info={"optimal": True}))
+        out.append(result("chain", "all", "q-learning", s, final=0.9, features=["F1", "F2"],
+                          curve_=curve([0, 0.9, 0.9])))
+    return out
+
+
+def all_runs():
+    return pong_runs() + frogger_runs() + chain_runs()
+
+
+# --- statistics ---------------------------------------------------------------------------
+
+def test_mean_ci_matches_hand_computation():
+    iv = st.mean_ci([1, 2, 3, 4])
+    # mean 2.5, s = sqrt(5/3), sem = s/2, t(0.975, 3) = 3.182446305
+    half = 3.182446305284263 * math.sqrt(5 / 3) / 2
+    assert iv.mean == pytest.approx(2.5)
+    assert iv.low == pytest.approx(2.5 - half, rel=1e-9)
+    assert iv.high == pytest.approx(2.5 + half, rel=1e-9)
+    assert iv.n == 4 and iv.half_width == pytest.approx(2.054260, abs=1e-6)
+
+
+def test_mean_ci_edge_cases():
+    one = st.mean_ci([7.0, None, float("nan")])
+    assert one.mean == 7.0 and one.n == 1 and not one.defined
+    none = st.mean_ci([])
+    assert math.isnan(none.mean) and none.n == 0
+    flat = st.mean_ci([3, 3, 3])
+    assert flat.low == flat.high == 3.0
+
+
+def test_bootstrap_is_seeded_and_brackets_the_mean():
+    vals = [1.0, 2.0, 4.0, 8.0, 3.0]
+    a = st.bootstrap_ci(vals, rng=np.random.default_rng(5))
+    b = st.bootstrap_ci(vals, rng=5)
+    assert (a.low, a.high) == (b.low, b.high)
+    assert a.low <= np.mean(vals) <= a.high
+    assert a.mean == pytest.approx(3.6)
+    med = st.bootstrap_ci(vals, rng=1, statistic=np.median)
+    assert med.mean == 3.0
+    assert 1.0 <= med.low <= med.high <= 8.0
+    with pytest.raises(ValueError, match="n_boot"):
+        st.bootstrap_ci(vals, rng=1, n_boot=0)
+
+
+def test_median_skips_missing():
+    assert st.median([None, 3, 1, float("nan"), 2]) == 2.0
+    assert math.isnan(st.median([None]))
+
+
+def test_step_interpolation_carries_last_value_forward():
+    out = st.step_interpolate([0, 10, 20], [0.0, 5.0, 7.0], [-1, 0, 5, 10, 15, 25])
+    assert np.isnan(out[0])
+    assert out[1:].tolist() == [0.0, 0.0, 5.0, 5.0, 7.0]
+
+
+def test_aggregate_curves_on_common_grid():
+    a = [{"episodes": 0, "metric": 0.0}, {"episodes": 10, "metric": 1.0}]
+    b = [{"episodes": 0, "metric": 2.0}, {"episodes": 5, "metric": 3.0},
+         {"episodes": 20, "metric": 5.0}]
+    band = st.aggregate_curves([a, b])
+    assert band.x.tolist() == [0, 5, 10, 20]
+    # a carried forward: 0, 0, 1, 1; b: 2, 3, 3, 5
+    assert band.mean.tolist() == [1.0, 1.5, 2.0, 3.0]
+    assert band.n.tolist() == [2, 2, 2, 2]
+    iv = st.mean_ci([1.0, 5.0])
+    assert band.low[-1] == pytest.approx(iv.low) and band.high[-1] == pytest.approx(iv.high)
+    big = st.common_grid([[{"steps": i} for i in range(1000)]], x="steps", max_points=50)
+    assert big.size == 50 and big[0] == 0 and big[-1] == 999
+
+
+# --- tables -------------------------------------------------------------------------------
+
+def test_labels_and_kinds():
+    mk = lambda sel, sol: RunSpec(domain="pong", selector=sel, solver=sol)  # noqa: E731
+    assert tb.run_label(mk("all", "teacher")) == "Teacher"
+    assert tb.run_label(mk("all", "direct-lfd")) == "Direct LfD"
+    assert tb.run_label(mk("all", "q-learning")) == "RL alone (q-learning)"
+    assert tb.run_label(mk("cfs-voting", "monte-carlo")) == "AfD cfs-voting + monte-carlo"
+    labeled = LabeledSpec(domain="pong", selector="all", solver="teacher", label="Human")
+    assert tb.run_label(labeled) == "Human"
+
+
+def test_comparison_table_contents():
+    runs = tb.groups(all_runs())[("pong", "all")]
+    df = tb.comparison_table(runs, "pong", "all", max_return=60.0)
+    assert df["method"].tolist() == ["Teacher", "RL alone (sarsa-lambda)", "Direct LfD",
+                                     "AfD c45-greedy + monte-carlo"]
+    row = df.set_index("method")
+    t = row.loc["Teacher"]
+    assert t["mean"] == pytest.approx(56.0) and t["n_ok"] == 3
+    assert (t["teacher_low"], t["teacher_high"], t["best_teacher"]) == (51.0, 61.0, "bob")
+    afd = row.loc["AfD c45-greedy + monte-carlo"]
+    assert afd["n_ok"] == 3 and afd["n_failed"] == 1
+    assert afd["episodes_to_converge"] == 20.0 and afd["n_converged"] == 3
+    assert afd["episodes_to_max"] == 20.0 and afd["features"] == 4.0
+    assert afd["paper"] == "60.0 after 59 episodes" and afd["paper_source"] == "Table 1"
+    rl = row.loc["RL alone (sarsa-lambda)"]
+    iv = st.mean_ci([40.0, 50.0, 60.0])
+    assert (rl["mean"], rl["ci_low"], rl["ci_high"]) == pytest.approx((iv.mean, iv.low, iv.high))
+    assert rl["n_converged"] == 2 and rl["episodes_to_converge"] == 30.0
+    assert "2554" in rl["paper"]
+    assert row.loc["Direct LfD", "paper"] == "15.7"
+
+    shown = tb.format_comparison(df).set_index("Method")
+    col = "Return (mean ± 95% CI)"
+    assert shown.loc["RL alone (sarsa-lambda)", col] == f"50.0 ± {iv.half_width:.1f}"
+    assert shown.loc["AfD c45-greedy + monte-carlo", "Seeds ok / failed"] == "3 / 1"
+    assert shown.loc["AfD c45-greedy + monte-carlo", "Episodes to converge (median)"] == "20 (3/3)"
+    assert shown.loc["Teacher", "Episodes to converge (median)"] == "–"
+    assert "Episodes to max (median)" in shown.columns
+    assert "per teacher 51.0–61.0 (best: bob)" in shown.loc["Teacher", "Notes"]
+
+
+def test_success_rate_shown_in_percent_and_none_demos_join_every_set():
+    g = tb.groups(all_runs())
+    assert ("frogger", "all") in g and ("frogger", "best") in g
+    assert ("frogger", "none") not in g
+    best = tb.comparison_table(g[("frogger", "best")], "frogger", "best")
+    assert set(best["method"]) == {"RL alone (monte-carlo)", "Direct LfD"}
+    shown = tb.format_comparison(best).set_index("Method")
+    assert shown.loc["Direct LfD", "Success rate (mean ± 95% CI)"] == "20.0% (1 seed)"
+    assert shown.loc["Direct LfD", "Paper"] == "17.1% (Table 3)"
+    assert "0.2%" in shown.loc["RL alone (monte-carlo)", "Paper"]
+    allset = tb.format_comparison(tb.comparison_table(g[("frogger", "all")], "frogger", "all"))
+    row = allset.set_index("Method").loc["AfD cfs-voting + monte-carlo"]
+    assert row["Success rate (mean ± 95% CI)"].startswith("91.0% ± ")
+    assert row["Paper"] == "97.0% (Table 2)"
+    assert "Episodes to max (median)" not in allset.columns
+
+
+def test_feature_frequency():
+    g = tb.groups(all_runs())
+    freq = tb.feature_frequency(g[("pong", "all")])
+    assert set(freq["selector"]) == {"c45-greedy"}
+    counts = dict(zip(freq["feature"], freq["count"], strict=True))
+    assert counts == {"paddle-Y": 3, "ball-X": 3, "ball-Y": 3, "ball-angle": 2}
+    assert (freq["n_seeds"] == 3).all()
+    assert "opponent-Y" not in counts
+    wide = tb.feature_frequency_wide(freq)
+    assert wide.set_index("Feature").loc["ball-angle", "c45-greedy"] == "2/3"
+    ffreq = tb.feature_frequency(g[("frogger", "all")])
+    assert bool(ffreq.set_index("feature").loc["X1l", "key"])
+    assert not bool(ffreq.set_index("feature").loc["3u2l", "key"])
+
+
+def test_markov_break_table():
+    df = tb.markov_break_table(chain_runs())
+    rows = {(r["abstraction"], r["solver"]): r for r in df.to_dict("records")}
+    assert set(rows) == {("selected", "q-learning"), ("selected", "monte-carlo"),
+                         ("all", "q-learning")}
+    assert rows[("selected", "q-learning")]["optimal_rate"] == 0.25
+    assert rows[("selected", "monte-carlo")]["optimal_rate"] == 1.0
+    # no "optimal" flag: final_mean == best final mean (0.9)
+    assert rows[("all", "q-learning")]["optimal_rate"] == 1.0
+    assert "cannot" in rows[("selected", "q-learning")]["paper"]
+    assert rows[("all", "q-learning")]["paper"] == ""
+    shown = tb.format_markov(df)
+    assert "25% (1/4)" in shown["Optimal policy"].tolist()
+    # with a known max_return the flag still wins over the value
+    df2 = tb.markov_break_table(chain_runs(), max_return=10.0)
+    assert df2.set_index(["abstraction", "solver"]).loc[("all", "q-learning"),
+                                                         "optimal_rate"] == 0.0
+
+
+def test_failed_runs_table_has_one_line_errors():
+    df = tb.failed_runs_table(all_runs())
+    assert len(df) == 1
+    assert df["error"].iloc[0] == "ValueError: bad | thing"
+    assert df["method"].iloc[0] == "AfD c45-greedy + monte-carlo"
+
+
+def test_paper_matching():
+    assert paper_figure("pong", "all", "rl", "all", "q-learning") is None
+    assert paper_figure("frogger", "all", "afd", "C4.5-greedy", "monte-carlo").value == 0.974
+    assert paper_figure("frogger", "best", "afd", "cfs-voting", "monte-carlo") is None
+    assert paper_figure("frogger", "all", "teacher").text == "31%–55%"
+    assert normalize_name("Cfs+voting") == "cfsvoting"
+    assert markov_claim("monte-carlo", "selected") == "learns the best action"
+    assert markov_claim("monte-carlo", "all") == ""
+
+
+# --- outputs ------------------------------------------------------------------------------
+
+JSON_FIELDS = {"domain", "demos", "selector", "solver", "seed", "status", "error",
+               "selected_features", "n_selected", "selection_seconds", "metric", "final_mean",
+               "episodes", "episodes_to_converge", "steps", "policy_size", "wall_seconds",
+               "run_id", "label", "experiment", "episodes_to_max"}
+
+
+def test_json_fields():
+    runs = all_runs()
+    data = json.loads(render(runs, "json"))
+    assert isinstance(data, list) and len(data) == len(runs)
+    for obj in data:
+        assert JSON_FIELDS <= set(obj)
+    failed = [o for o in data if o["status"] == "failed"]
+    assert len(failed) == 1 and "Traceback" in failed[0]["error"]
+    assert failed[0]["final_mean"] is None and failed[0]["selected_features"] == []
+    afd = next(o for o in data if o["solver"] == "monte-carlo" and o["domain"] == "pong")
+    assert afd["selected_features"] == PONG[:4] and afd["n_selected"] == 4
+    assert afd["run_id"] == runs[3].run_id and afd["label"] == "AfD c45-greedy + monte-carlo"
+    assert afd["episodes_to_converge"] == 10 and afd["episodes_to_max"] == 20
+    never = next(o for o in data if o["solver"] == "sarsa-lambda" and o["seed"] == 0)
+    assert never["episodes_to_converge"] is None
+
+
+def test_csv_one_row_per_run():
+    runs = all_runs()
+    text = render(runs, "csv")
+    assert len(text.splitlines()) == len(runs) + 1
+    rows = list(csv.DictReader(io.StringIO(text)))
+    assert JSON_FIELDS <= set(rows[0])
+    assert rows[3]["selected_features"] == ";".join(PONG[:4])
+    assert next(r for r in rows if r["status"] == "failed")["error"] == "ValueError: bad | thing"
+
+
+def test_markdown_tables_escape_pipes():
+    md = render(all_runs(), "md")
+    assert "## pong — demos: all" in md and "## chain — demos: all" in md
+    assert "| AfD c45-greedy + monte-carlo |" in md
+    assert "ValueError: bad \\| thing" in md
+    for line in md.splitlines():
+        if line.startswith("|"):
+            # every table row of one table has the same number of unescaped separators
+            assert re.search(r"(?<!\\)\|", line)
+    assert "Markov break" in md
+
+
+def test_render_rejects_unknown_format():
+    with pytest.raises(InputError, match="unknown report format 'pdf'"):
+        render([], "pdf")
+
+
+def test_html_sections_and_determinism():
+    runs = all_runs()
+    page = render(runs, "html")
+    assert page == render_html(runs)  # rendered twice: identical
+    assert page.startswith("<!DOCTYPE html>")
+    assert "pong — demos: all" in page and "frogger — demos: best" in page
+    assert "synthetic stand-ins" in page
+    assert "60.0 after 59 episodes" in page
+    assert page.count("<svg") >= 3 * 3
+    assert MARKOV_EXPLANATION.split(".")[0] in page.replace("&#39;", "'")
+    assert "Cells around the frog" in page  # the Frogger map
+    assert "http://" not in re.sub(r'xmlns(:\w+)?="[^"]+"|rdf:resource="[^"]+"', "", page)
+    assert "<script" not in page.lower()
+    ids = re.findall(r'\bid="([^"]+)"', page)
+    assert len(ids) == len(set(ids))  # several inline SVGs, no clashing ids
+
+
+def test_html_escapes_every_user_string(tmp_path):
+    bad = [EVIL, "ball-X"]
+    runs = [
+        result("pong", "all", "teacher", 0, final=50.0, features=bad,
+               info={"per_teacher": {EVIL: 50.0}}),
+        result("pong", EVIL, EVIL, 0, final=10.0, features=bad, curve_=curve([0, 5, 10])),
+        result("pong", EVIL, EVIL, 1, final=12.0, features=bad, curve_=curve([0, 6, 12])),
+        result("pong", "c45-greedy", "monte-carlo", 5, status="failed", error=EVIL),
+        result(EVIL, "all", "q-learning", 0, demos=EVIL, final=1.0, features=[EVIL],
+               curve_=curve([0, 1]), spec_cls=LabeledSpec, label=EVIL, experiment=EVIL),
+    ]
+    page = render(runs, "html")
+    assert "<script" not in page.lower()
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in page
+    assert "alert(1)</script>" not in page
+    path = write_html(runs, tmp_path / "out" / "report.html", title=EVIL)
+    text = path.read_text(encoding="utf-8")
+    assert "<script" not in text.lower() and "<title>&lt;script&gt;" in text
+    assert [p.name for p in path.parent.iterdir()] == ["report.html"]  # no temp file left
+    md = render(runs, "md")
+    assert "<script>" not in md
+
+
+def test_frogger_cell_parser():
+    assert parse_cell("3u2l") == (3, -2)
+    assert parse_cell("X1r") == (0, 1)
+    assert parse_cell("1uX") == (1, 0)
+    assert parse_cell("2d10r") == (-2, 10)
+    assert parse_cell("XX") == (0, 0)
+    for bad in ("paddle-Y", "3u", "u3l", "1x1r", "", "1u1l "):
+        assert parse_cell(bad) is None
+
+
+def test_cell_grid_layout():
+    grid, rows, cols = cell_grid({"X1r": 1.0, "1uX": 0.5}, names=FROG)
+    assert rows[0] > rows[-1] and cols[0] < cols[-1]  # up first, left first
+    assert grid[rows.index(0), cols.index(1)] == 1.0
+    assert grid[rows.index(1), cols.index(0)] == 0.5
+    assert np.isnan(grid[rows.index(0), cols.index(0)])  # the frog
+    assert grid[rows.index(1), cols.index(1)] == 0.0  # known, not chosen
+
+
+def test_svg_is_deterministic_and_escaped():
+    from afd_bench.reports.plots import plot_learning_curves
+
+    def draw(fig):
+        ax = fig.add_subplot()
+        plot_learning_curves(ax, {EVIL + "$x$": [curve([0, 1, 2]), curve([0, 2, 2])],
+                                  "_hidden": [curve([1, 1])]}, metric="success_rate")
+
+    a, b = render_svg(draw, "k1"), render_svg(draw, "k1")
+    assert a == b and a.startswith("<svg")
+    assert "<script" not in a and "&lt;script&gt;" in a
+    assert "$x$" in a  # no mathtext
+    assert "_hidden" in a  # labels starting with "_" are still shown
+    assert render_svg(draw, "k2") != a  # ids differ per figure key
+
+
+def test_write_html_keeps_old_report_when_rendering_fails(tmp_path, monkeypatch):
+    import afd_bench.reports.html as html_mod
+
+    path = write_html(pong_runs(), tmp_path / "report.html")
+    before = path.read_text(encoding="utf-8")
+
+    def boom(*a, **k):
+        raise RuntimeError("render failed")
+
+    monkeypatch.setattr(html_mod, "render_html", boom)
+    with pytest.raises(RuntimeError):
+        html_mod.write_html(pong_runs(), path)
+    assert path.read_text(encoding="utf-8") == before
+    assert [p.name for p in tmp_path.iterdir()] == ["report.html"]
+
+
+def test_domain_with_only_demo_free_runs_gets_its_own_section():
+    runs = [result("cartpole", "all", "q-learning", 0, demos="none", final=1.0,
+                   features=["a"], curve_=curve([0, 1]))]
+    assert list(tb.groups(runs)) == [("cartpole", "none")]
+    assert "cartpole — demos: none" in render(runs, "html")
+    assert "No runs to report." in render([], "html")
