@@ -41,10 +41,13 @@ def test_unsupported_env_is_a_clear_error():
 
 
 def test_mc_solves_deterministic_frozen_lake():
+    # gamma < 1: with gamma = 1 bumping into a wall is as good as moving on, and the greedy
+    # policy may loop until the step cap.
+
     from afd_bench.experiment import RunSpec, run
 
     spec = RunSpec(domain="gym:FrozenLake-v1", selector="all", solver="mc", demos="none",
-                   domain_params={"make_kwargs": {"is_slippery": False}},
+                   domain_params={"make_kwargs": {"is_slippery": False}, "gamma": 0.95},
                    budget={"episodes": 3000}, evaluation={"every": 50, "episodes": 1})
     result = run(spec)
     assert result.status == "ok", result.error
