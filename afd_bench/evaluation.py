@@ -81,7 +81,7 @@ class ConvergenceMonitor:
         if self.converged is None:
             if self.max_reached is not None:
                 self.converged = self.max_reached
-            elif len(pts) > self.s.window:
+            elif self.max_return is None and len(pts) > self.s.window:
                 tail = pts[-self.s.window:]
                 best = max(p.metric for p in pts)
                 vals = [p.metric for p in tail]

@@ -117,7 +117,8 @@ def _looks_like_file(demos: str) -> bool:
 
 
 @functools.lru_cache(maxsize=16)
-def _recorded(domain: str, params_json: str, episodes: int, seed: int) -> Demonstrations:
+def _recorded(domain: str, params_json: str, episodes: int | None, seed: int
+              ) -> Demonstrations:
     spec = RunSpec(domain=domain, selector="all", solver="teacher",
                    domain_params=json.loads(params_json))
     factory = _make_factory(spec)
@@ -145,7 +146,7 @@ def resolve_demos(spec: RunSpec, env: Any) -> Demonstrations | None:
     else:
         episodes = spec.demo_episodes or getattr(env, "default_demo_episodes", 20)
         pooled = _recorded(spec.domain, json.dumps(spec.domain_params, sort_keys=True),
-                           int(episodes), int(spec.seed))
+                           None if episodes is None else int(episodes), int(spec.seed))
         names = [t.name for t in env.teachers()]
         if demos_spec == "all":
             demos = pooled

@@ -19,13 +19,14 @@ from typing import Any
 import pluggy
 
 from afd_bench import hookspecs
-from afd_bench.errors import DuplicatePluginError, PluginError, UnknownPluginError
+from afd_bench.errors import DuplicatePluginError, PluginError, UnknownPluginError, did_you_mean
 
 ENTRY_POINT_GROUP = "afd_bench"
 DISABLE_ENV = "AFD_BENCH_DISABLE_PLUGINS"
 
 DEFAULT_PLUGINS = (
     "afd_bench.domains.pong",
+    "afd_bench.domains.frogger",
     "afd_bench.domains.gym",
     "afd_bench.domains.chain",
     "afd_bench.selectors.basic",
@@ -75,9 +76,31 @@ class Entry:
     origin: Origin
 
     def to_json(self) -> dict[str, Any]:
-        doc = (getattr(self.obj, "__doc__", None) or "").strip().splitlines()
-        return {"kind": self.kind, "name": self.name, "summary": doc[0] if doc else "",
+        return {"kind": self.kind, "name": self.name, "summary": self.summary(),
                 **self.origin.to_json()}
+
+    def summary(self) -> str:
+        """One line saying what the entry is: a suite's description, else the docstring's."""
+        if self.kind == "suite" or isinstance(self.obj, str | os.PathLike):
+            return _suite_summary(self.obj)
+        doc = (getattr(self.obj, "__doc__", None) or "").strip().splitlines()
+        return doc[0] if doc else ""
+
+
+def _suite_summary(obj: Any) -> str:
+    """The ``description`` (else ``name``) of a suite given as a TOML path or TOML text."""
+    import tomllib
+
+    try:
+        if isinstance(obj, str) and "\n" in obj:
+            text = obj
+        else:
+            with open(obj, encoding="utf-8") as fh:
+                text = fh.read()
+        data = tomllib.loads(text)
+    except (OSError, TypeError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        return f"(unreadable suite: {type(exc).__name__}: {exc})"
+    return str(data.get("description") or data.get("name") or "")
 
 
 class Registry:
@@ -144,18 +167,20 @@ class Plugins:
         return [e for k in KINDS for e in self.registry(k).entries()]
 
 
-def _distribution_of(module_name: str) -> tuple[str, str]:
+def _distribution_of(module_name: str, cache: dict[str, Any]) -> tuple[str, str]:
+    """Guess the distribution providing a plugin module (``cache`` spans one ``collect``)."""
     top = module_name.split(".")[0]
-    dists = md.packages_distributions().get(top, [])
-    for dist in dists:
+    if top == "afd_bench":  # the running code's own version, even beside an older install
+        from afd_bench import __version__
+
+        return "afd-bench", __version__
+    if "map" not in cache:  # slow (reads every installed distribution): once per collect
+        cache["map"] = md.packages_distributions()
+    for dist in cache["map"].get(top, []):
         try:
             return dist, md.version(dist)
         except md.PackageNotFoundError:
             continue
-    if top == "afd_bench":
-        from afd_bench import __version__
-
-        return "afd-bench", __version__
     return top, "unknown"
 
 
@@ -180,18 +205,53 @@ def make_plugin_manager(load_entry_points: bool | None = None) -> pluggy.PluginM
             continue
         pm.register(module, name=modname)
     if load_entry_points is None:
-        load_entry_points = os.environ.get(DISABLE_ENV, "").strip() in ("", "0")
+        load_entry_points = not entry_points_disabled()
     if load_entry_points:
         _load_entry_points(pm)
-    pm.check_pending()
+    check_pending(pm)
     return pm
+
+
+class PluginHookError(PluginError, pluggy.PluginValidationError):
+    """A plugin implements a hook that does not exist (usually a misspelled hook name)."""
+
+
+def entry_points_disabled() -> bool:
+    """Whether ``AFD_BENCH_DISABLE_PLUGINS`` asks to skip third-party plugins."""
+    return os.environ.get(DISABLE_ENV, "").strip().lower() not in ("", "0", "false", "no")
+
+
+def check_pending(pm: pluggy.PluginManager) -> None:
+    """``pm.check_pending()``, failing with one sentence that names the plugin and the hook.
+
+    Raises:
+        PluginHookError: (a ``pluggy.PluginValidationError``) for a hook no spec declares.
+    """
+    try:
+        pm.check_pending()
+    except pluggy.PluginValidationError as exc:
+        known = sorted(n for n in dir(hookspecs) if n.startswith("afd_"))
+        bad = sorted(n for n in vars(pm.hook) if n not in known and not n.startswith("_"))
+        name = next((n for n in bad if repr(n) in str(exc)), bad[0] if bad else "?")
+        plugin = pm.get_name(exc.plugin) or repr(exc.plugin)
+        dist = getattr(pm, "afd_distributions", {}).get(plugin)
+        hint = did_you_mean(name, known) or "."
+        raise PluginHookError(
+            exc.plugin,
+            f"afd_bench plugin {plugin!r}{f' from {dist[0]} {dist[1]}' if dist else ''} "
+            f"implements the unknown hook {name!r}{hint} Known hooks: "
+            f"{', '.join(known)}. Fix the plugin, or set {DISABLE_ENV}=1 to run without "
+            "third-party plugins.") from exc
 
 
 def _load_entry_points(pm: pluggy.PluginManager) -> None:
     seen: dict[str, str] = {}
     problems: list[str] = pm.afd_entry_point_problems  # type: ignore[attr-defined]
+    dists: dict[str, tuple[str, str]] = {}
+    pm.afd_distributions = dists  # type: ignore[attr-defined]
     for ep in md.entry_points(group=ENTRY_POINT_GROUP):
         dist = ep.dist.name if ep.dist is not None else "?"
+        version = ep.dist.version if ep.dist is not None else "unknown"
         if ep.name in seen:
             msg = (f"afd_bench plugin entry point {ep.name!r} is declared twice "
                    f"({seen[ep.name]} and {dist}); keeping the first")
@@ -202,6 +262,8 @@ def _load_entry_points(pm: pluggy.PluginManager) -> None:
         try:
             module = ep.load()
             pm.register(module, name=f"entrypoint:{ep.name}")
+            if ep.dist is not None:  # the exact origin, better than guessing from the module
+                dists[f"entrypoint:{ep.name}"] = (dist, version)
         except Exception as exc:  # a broken plugin must not stop the others
             msg = (f"afd_bench plugin {ep.name!r} from {dist} ({ep.value}) failed to load: "
                    f"{type(exc).__name__}: {exc}")
@@ -226,22 +288,29 @@ def collect(pm: pluggy.PluginManager) -> Plugins:
     plugins = Plugins(pm=pm)
     for msg in getattr(pm, "afd_entry_point_problems", []):
         plugins.problems.append(msg)
+    dists: dict[str, tuple[str, str]] = getattr(pm, "afd_distributions", {})
+    cache: dict[str, Any] = {}
     for kind, hook_name in _HOOKS.items():
         registry = plugins.registry(kind)
         hook = getattr(pm.hook, hook_name)
-        # pluggy returns most recently registered first; register in registration order.
-        for impl in reversed(hook.get_hookimpls()):
+        # get_hookimpls() is in registration order (built-ins, then entry points, then
+        # extras); calling the hook would run them newest first.  Keep registration order,
+        # so a duplicate is reported as the later plugin clashing with the earlier one.
+        for impl in hook.get_hookimpls():
             plugin_name = impl.plugin_name
             module = getattr(impl.plugin, "__name__", plugin_name)
-            package, version = _distribution_of(module)
+            package, version = dists.get(plugin_name) or _distribution_of(module, cache)
             registry._origin = Origin(module, package, version)
+            before = set(registry._entries)
             try:
                 impl.function(registry=registry)
             except DuplicatePluginError:
                 raise
             except Exception as exc:
-                _warn(plugins, f"afd_bench plugin {module!r} failed while registering "
-                               f"{kind}s: {type(exc).__name__}: {exc}")
+                for name in set(registry._entries) - before:  # all or nothing per plugin
+                    del registry._entries[name]
+                _warn(plugins, f"afd_bench plugin {module!r} from {package} failed while "
+                               f"registering {kind}s: {type(exc).__name__}: {exc}")
             finally:
                 registry._origin = None
     return plugins
@@ -271,7 +340,7 @@ def load_plugins(refresh: bool = False, load_entry_points: bool | None = None,
         pm = make_plugin_manager(load_entry_points)
         for module in _EXTRA:
             pm.register(module, name=f"extra:{getattr(module, '__name__', module)}")
-        pm.check_pending()
+        check_pending(pm)
         _DEFAULT = collect(pm)
     return _DEFAULT
 

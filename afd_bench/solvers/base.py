@@ -51,10 +51,12 @@ class Budget:
 class EvalSettings:
     """Shared evaluation: every ``every`` episodes, ``episodes`` greedy games on fixed seeds.
 
-    Convergence: the metric reaches the domain's ``max_return`` and holds it for ``hold``
-    consecutive evaluations; or it stays within ``tol`` (absolute, in metric units) of the
-    best value seen for ``window`` consecutive evaluations after having improved on the first
-    evaluation by more than ``tol``.  The converged point is the first of that stretch.
+    Convergence: where the domain has a ``max_return`` (Pong: 60), the metric must reach it
+    and hold it for ``hold`` consecutive evaluations — a plateau below the optimum is not
+    convergence there.  Otherwise the metric must stay within ``tol`` (absolute, in metric
+    units: 0.02 is two points of success rate) of the best value seen for ``window``
+    consecutive evaluations, after having improved on the first evaluation by more than
+    ``tol``.  The converged point is the first evaluation of that stretch.
     """
 
     every: int = 10
