@@ -23,12 +23,13 @@ class MRMRSelector(RankingSelector):
     name = "mrmr"
 
     def __init__(self, *, scheme: str = "MID", tol: float = 0.02, cv: int = 10,
-                 max_features: int | None = None, min_samples_leaf: int = 1,
+                 max_features: int | None = None, lookahead: int = 2, min_samples_leaf: int = 1,
                  max_depth: int | None = None, random_state: int | None = None):
         self.scheme = scheme
         self.tol = tol
         self.cv = cv
         self.max_features = max_features
+        self.lookahead = lookahead
         self.min_samples_leaf = min_samples_leaf
         self.max_depth = max_depth
         self.random_state = random_state

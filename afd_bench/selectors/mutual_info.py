@@ -20,11 +20,12 @@ class MutualInfoSelector(RankingSelector):
     name = "mutual-info"
 
     def __init__(self, *, tol: float = 0.02, cv: int = 10, max_features: int | None = None,
-                 min_samples_leaf: int = 1, max_depth: int | None = None,
+                 lookahead: int = 2, min_samples_leaf: int = 1, max_depth: int | None = None,
                  random_state: int | None = None):
         self.tol = tol
         self.cv = cv
         self.max_features = max_features
+        self.lookahead = lookahead
         self.min_samples_leaf = min_samples_leaf
         self.max_depth = max_depth
         self.random_state = random_state

@@ -2,7 +2,8 @@
 
 The size is chosen automatically, never tuned per domain: the smallest k whose first k
 features give a cross-validated decision-tree accuracy within ``tol`` relative accuracy of
-the tree on all features (see ``afd_bench.selectors.scoring``).  Folds are grouped by episode.
+the best of all features and the prefixes scored, looking ``lookahead`` prefixes past the
+cut (see ``afd_bench.selectors.scoring.smallest_prefix``).  Folds are grouped by episode.
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ class RankingSelector(DemoSelector):
         base = majority_accuracy(y, folds)
         full = cv_accuracy(X, y, range(X.shape[1]), folds, make)
         k, prefixes = smallest_prefix(list(order), lambda f: cv_accuracy(X, y, f, folds, make),
-                                      full - base, self.tol, base, self.max_features)
+                                      full - base, self.tol, base, self.max_features,
+                                      self.lookahead)
         mask[np.asarray(order[:k], dtype=np.int64)] = True
         self.trace_ = {"order": [int(i) for i in order], "scores": [float(s) for s in scores],
                        "majority_accuracy": base, "full_accuracy": full, "prefixes": prefixes,

@@ -67,20 +67,34 @@ def within(gain: float, reference: float, tol: float) -> bool:
 
 def smallest_prefix(order: Sequence[int], score: Callable[[Sequence[int]], float],
                     target: float, tol: float, base: float,
-                    max_features: int | None = None) -> tuple[int, list[dict]]:
-    """The smallest k whose first-k features of ``order`` are within ``tol`` of ``target``.
+                    max_features: int | None = None, lookahead: int = 2) -> tuple[int, list[dict]]:
+    """The smallest k whose first-k features of ``order`` are within ``tol`` of the best.
 
     ``score(features)`` returns a CV accuracy; gains are measured above ``base`` (the
-    majority accuracy).  Returns k and the trace of scored prefixes.  Falls back to all of
-    ``order`` when no prefix qualifies.
+    majority accuracy).  The reference is the larger of ``target`` (all features' gain) and
+    the best prefix gain seen: irrelevant features can make the full set score *below* a
+    prefix, and a cut measured against that weaker reference would stop too early.  After a
+    candidate k qualifies, ``lookahead`` more prefixes are scored; if one of them raises the
+    reference so that k no longer qualifies, the scan goes on.  Returns k and the trace of
+    scored prefixes; falls back to all of ``order`` when no prefix qualifies.
     """
     trace: list[dict] = []
     limit = len(order) if max_features is None else min(len(order), max_features)
-    for k in range(1, limit + 1):
+    gains: list[float] = []
+    chosen: int | None = None
+    k = 0
+    while k < limit:
+        k += 1
         acc = score(order[:k])
-        gain = acc - base
+        gains.append(acc - base)
         trace.append({"k": k, "added": int(order[k - 1]), "accuracy": acc,
-                      "relative_gain": gain / target if target > 0 else None})
-        if within(gain, target, tol):
-            return k, trace
-    return len(order), trace
+                      "relative_gain": gains[-1] / target if target > 0 else None})
+        reference = max(target, max(gains))
+        if chosen is not None and not within(gains[chosen - 1], reference, tol):
+            chosen = None  # a longer prefix did clearly better: keep scanning
+        if chosen is None:
+            chosen = next((i + 1 for i, g in enumerate(gains) if within(g, reference, tol)),
+                          None)
+        if chosen is not None and k >= chosen + lookahead:
+            break
+    return (chosen if chosen is not None else len(order)), trace
