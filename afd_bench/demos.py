@@ -155,7 +155,14 @@ def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
         except Exception as exc:
             raise DemonstrationsError(path, f"not a readable Parquet file ({exc})") from None
         raw = (tbl.schema.metadata or {}).get(PARQUET_KEY)
-        return tbl.to_pandas(), json.loads(raw) if raw else None
+        meta = None
+        if raw:
+            try:
+                meta = json.loads(raw)
+            except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+                raise DemonstrationsError(path, "the afd_bench metadata in the Parquet schema "
+                                          f"is not valid JSON ({exc})") from None
+        return tbl.to_pandas(), _check_meta(path, meta)
     if suffix == ".csv":
         try:
             with open(path, encoding="utf-8") as fh:
@@ -168,24 +175,61 @@ def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
             try:
                 meta = json.loads(first[len(META_PREFIX):])
             except json.JSONDecodeError as exc:
-                raise DemonstrationsError(path, f"bad metadata line: {exc}", row=None) from None
+                raise DemonstrationsError(
+                    path, f"bad metadata line: line 1 after {META_PREFIX.strip()!r} is not "
+                          f"valid JSON ({exc.msg} at character {exc.pos + len(META_PREFIX) + 1})"
+                ) from None
+            meta = _check_meta(path, meta)
             skip = 1
         try:
             df = pd.read_csv(path, skiprows=skip, dtype=str, keep_default_na=False)
         except pd.errors.EmptyDataError:
             raise DemonstrationsError(path, "the file is empty (no header, no samples)") from None
         except pd.errors.ParserError as exc:
-            raise DemonstrationsError(path, f"not valid CSV: {exc}") from None
+            raise DemonstrationsError(path, f"not valid CSV: {str(exc).strip()}") from None
+        except UnicodeDecodeError:
+            raise DemonstrationsError(path, "not a text CSV file (it is not UTF-8 text)") from None
         return df, meta
     raise DemonstrationsError(path, "unknown file type; use .csv or .parquet")
+
+
+def _check_meta(path: Path, meta: Any) -> dict[str, Any] | None:
+    """Validate a file's metadata: names, cardinalities and actions that fit together."""
+    if meta is None:
+        return None
+
+    def bad(message: str) -> DemonstrationsError:
+        return DemonstrationsError(path, f"bad metadata: {message}")
+
+    if not isinstance(meta, dict):
+        raise bad(f"expected a JSON object, got {type(meta).__name__}")
+    for key in ("feature_names", "cardinalities", "action_names"):
+        if not isinstance(meta.get(key), list):
+            raise bad(f"{key!r} must be a list")
+    names, cards = meta["feature_names"], meta["cardinalities"]
+    if not all(isinstance(n, str) and n for n in names):
+        raise bad("'feature_names' must be non-empty strings")
+    if len(set(names)) != len(names):
+        raise bad("'feature_names' has a repeated name")
+    if not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in cards):
+        raise bad(f"'cardinalities' must be positive integers, got {cards}")
+    if len(cards) != len(names):
+        raise bad(f"{len(names)} feature_names but {len(cards)} cardinalities")
+    if not all(isinstance(a, str) for a in meta["action_names"]):
+        raise bad("'action_names' must be strings")
+    for key, kind in (("value_labels", dict), ("info", dict), ("domain", str)):
+        if key in meta and not isinstance(meta[key], kind):
+            raise bad(f"{key!r} must be a {'JSON object' if kind is dict else 'string'}")
+    return meta
 
 
 def _codes(path: Path, col: pd.Series, name: str, labels: Sequence[str] | None,
            card: int | None) -> np.ndarray:
     """Integer codes of a column, with an error naming the first bad row."""
-    s = col.astype(str).str.strip() if col.dtype == object else col
+    text = _is_text(col)
+    s = col.astype(str).str.strip() if text else col
     values = pd.to_numeric(s, errors="coerce")
-    if labels is not None and col.dtype == object:
+    if labels is not None and text:
         lookup = {lab: i for i, lab in enumerate(labels)}
         mapped = s.map(lookup)
         values = values.where(values.notna(), mapped)
@@ -271,9 +315,15 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
                           dict((meta or {}).get("info", {})))
 
 
+def _is_text(col: pd.Series) -> bool:
+    """Object or string dtype (pandas 3 reads CSV text as ``str``, not ``object``)."""
+    return col.dtype == object or pd.api.types.is_string_dtype(col.dtype)
+
+
 def _parse_success(path: Path, col: pd.Series) -> pd.Series:
     if col.dtype == bool:
         return col.astype(object)
+    col = col.astype(object).where(col.notna(), "")  # a null (Parquet) is an unknown outcome
     lookup = {"true": True, "1": True, "1.0": True, "false": False, "0": False, "0.0": False,
               "": None, "nan": None, "none": None}
     text = col.astype(str).str.strip().str.lower()
@@ -285,10 +335,12 @@ def _parse_success(path: Path, col: pd.Series) -> pd.Series:
     return text.map(lookup).astype(object)
 
 
-def record_demos(domain_factory: Callable[[], Any], teachers: Sequence[Any], episodes: int,
-                 seed: np.random.SeedSequence) -> Demonstrations:
+def record_demos(domain_factory: Callable[[], Any], teachers: Sequence[Any],
+                 episodes: int | None, seed: np.random.SeedSequence) -> Demonstrations:
     """Let each teacher play ``episodes`` games and record every sample.
 
+    With ``episodes=None`` each teacher plays its own session, ``teacher.params["episodes"]``
+    games (20 if it has none): people fit different numbers of games into the same time.
     Teacher ``i`` plays from its own child of ``seed``, so adding a teacher does not change
     the others' games.
     """
@@ -298,7 +350,8 @@ def record_demos(domain_factory: Callable[[], Any], teachers: Sequence[Any], epi
     for ti, teacher in enumerate(teachers):
         tseed = np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, ti))
         rng = np.random.default_rng(tseed)
-        for ep in range(episodes):
+        n_games = int(teacher.params.get("episodes", 20)) if episodes is None else int(episodes)
+        for ep in range(n_games):
             obs, info = env.reset(seed=int(rng.integers(2**31)))
             agent = teacher.start(env, rng)
             start = len(rows)

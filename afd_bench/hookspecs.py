@@ -37,4 +37,8 @@ def afd_register_solvers(registry):
 
 @hookspec
 def afd_register_suites(registry):
-    """Add suites: ``registry.add(name, path_or_text)`` with a TOML suite definition."""
+    """Add suites: ``registry.add(path_or_text, name=...)`` with a TOML suite definition.
+
+    ``path_or_text`` is a ``pathlib.Path`` to a TOML file or the TOML text itself; ``name``
+    is the suite's registry name (a suite has no ``name`` attribute to default to).
+    """

@@ -53,9 +53,9 @@ class Domain(gym.Env):
     """Base class of afd_bench domains (see the module docstring for the contract)."""
 
     name: ClassVar[str] = ""
-    metric: ClassVar[str] = "return"
-    max_return: ClassVar[float | None] = None
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+    metric: str = "return"
+    max_return: float | None = None
+    metadata: dict[str, Any] = {"render_modes": []}
 
     feature_names: tuple[str, ...] = ()
     cardinalities: tuple[int, ...] = ()
@@ -72,7 +72,7 @@ class Domain(gym.Env):
             np.asarray(self.cardinalities, dtype=np.int64))
         self.action_space = gym.spaces.Discrete(len(self.action_names))
 
-    def teachers(self) -> list[Teacher]:
+    def teachers(self) -> Sequence[Teacher]:
         """The domain's synthetic demonstrators (none by default)."""
         return []
 

@@ -64,7 +64,7 @@ class GymDomain(Domain):
             cards = [int(n) for n in np.asarray(space.nvec).ravel()]
         elif isinstance(space, gym.spaces.Tuple) and all(
                 isinstance(s, gym.spaces.Discrete) for s in space.spaces):
-            cards = [int(s.n) for s in space.spaces]
+            cards = [int(s.n) for s in space.spaces]  # type: ignore[attr-defined]
         else:
             raise InputError(f"Gymnasium env {env_id!r} has observation space {space}; "
                              "afd_bench needs Discrete, MultiDiscrete or a Tuple of Discrete")
@@ -76,7 +76,8 @@ class GymDomain(Domain):
             raise InputError(f"feature_names has {len(names)} names for {len(cards)} features")
         self.feature_names = tuple(names)
         self.cardinalities = tuple(int(c) for c in cards)
-        self.action_names = tuple(f"a{i}" for i in range(int(self.env.action_space.n)))
+        n_actions = int(self.env.action_space.n)  # type: ignore[attr-defined]
+        self.action_names = tuple(f"a{i}" for i in range(n_actions))
         self._init_spaces()
         self._steps = 0
 
@@ -101,7 +102,7 @@ class GymDomain(Domain):
         self._steps = 0
         if options and options.get("exploring_start"):
             for _ in range(int(self.np_random.integers(self.exploring_steps + 1))):
-                action = int(self.np_random.integers(self.action_space.n))
+                action = int(self.np_random.integers(self.env.action_space.n))  # type: ignore[attr-defined]
                 nraw, _, terminated, truncated, _ = self.env.step(action)
                 if terminated or truncated:
                     break

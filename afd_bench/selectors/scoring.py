@@ -10,6 +10,7 @@ reference's gain: ``gain(S) >= (1 - tol) * gain(ref)``.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from sklearn.model_selection import GroupKFold
@@ -44,7 +45,7 @@ def default_tree(random_state: int | None = 0, **params) -> DecisionTreeClassifi
 
 def cv_accuracy(X: np.ndarray, y: np.ndarray, features: Sequence[int],
                 folds: Sequence[tuple[np.ndarray, np.ndarray]],
-                make_model: Callable[[], object]) -> float:
+                make_model: Callable[[], Any]) -> float:
     """Pooled test accuracy of ``make_model()`` on columns ``features`` over ``folds``."""
     cols = np.asarray(list(features), dtype=np.int64)
     if cols.size == 0:

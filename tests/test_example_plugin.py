@@ -1,0 +1,129 @@
+"""The example third-party plugin, installed the way a user would install it.
+
+A fresh virtual environment sees the running one (where afd_bench is installed), gets
+``examples/afd-bench-variance`` with ``pip install``, and then ``python -m afd_bench`` in it
+must list the plugin's ``variance`` selector with its distribution and version and run a
+comparison with it.  The plugin's own tests (afd_bench's ``check_selector``) run there too.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import sysconfig
+import tomllib
+import venv
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "afd-bench-variance"
+META = tomllib.loads((EXAMPLE / "pyproject.toml").read_text())["project"]
+
+
+def _require_afd_bench_installed() -> None:
+    try:
+        md.version("afd-bench")
+        return
+    except md.PackageNotFoundError:
+        pass
+    pytest.fail("this test installs a plugin next to an installed afd_bench, but afd-bench is "
+                "not installed in this environment: run `pip install -e .` (or "
+                "`pip install \".[test]\"`) in the repository root first", pytrace=False)
+
+
+def _run(cmd: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("AFD_BENCH_DISABLE_PLUGINS", "PYTHONPATH", "PYTHONHOME")}
+    env["PYTHONDONTWRITEBYTECODE"] = "1"  # leave no __pycache__ in the example's folder
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout, check=False)
+    if proc.returncode != 0:
+        pytest.fail(f"{' '.join(cmd[1:])} failed with exit code {proc.returncode}\n"
+                    f"--- stdout\n{proc.stdout[-4000:]}\n--- stderr\n{proc.stderr[-4000:]}",
+                    pytrace=False)
+    return proc
+
+
+@pytest.fixture(scope="module")
+def plugin_python(tmp_path_factory) -> Path:
+    """The python of a new venv that sees this environment and has the example installed."""
+    _require_afd_bench_installed()
+    if importlib.util.find_spec("hatchling") is None:
+        pytest.fail("building the example plugin without network needs hatchling in this "
+                    "environment: pip install hatchling", pytrace=False)
+    where = tmp_path_factory.mktemp("plugin-env")
+    env_dir = where / "venv"
+    venv.EnvBuilder(system_site_packages=True, with_pip=False).create(env_dir)
+    python = env_dir / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
+    site_dir = _run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                    where).stdout.strip()
+    if sys.prefix != sys.base_prefix:
+        # A venv made from a venv sees the *base* interpreter's packages only; chain it to
+        # this environment (processing its .pth files, so editable installs work too).
+        parents = sorted({sysconfig.get_path("purelib"), sysconfig.get_path("platlib")})
+        (Path(site_dir) / "_afd_bench_parent_env.pth").write_text(
+            "import site; " + "; ".join(f"site.addsitedir({p!r})" for p in parents) + "\n")
+    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-build-isolation",
+          "--no-index", "--disable-pip-version-check", "--quiet", str(EXAMPLE)], where)
+    return python
+
+
+def _entries(payload: Any) -> list[dict[str, Any]]:
+    """Every object with a kind and a name anywhere in ``list --json``'s output."""
+    if isinstance(payload, dict):
+        own = [payload] if {"kind", "name"} <= payload.keys() else []
+        return own + [e for v in payload.values() for e in _entries(v)]
+    if isinstance(payload, list):
+        return [e for v in payload for e in _entries(v)]
+    return []
+
+
+def _json_objects(text: str) -> list[dict[str, Any]]:
+    """``report --format json`` output: a JSON array, one object, or one object per line."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError:
+        data = [json.loads(line) for line in text.splitlines() if line.strip()]
+    if isinstance(data, dict):
+        data = data.get("runs", [data])
+    return list(data)
+
+
+def test_installed_plugin_is_listed_with_its_distribution(plugin_python, tmp_path):
+    out = _run([str(plugin_python), "-m", "afd_bench", "list", "--json"], tmp_path).stdout
+    entries = _entries(json.loads(out))
+    variance = [e for e in entries if e["kind"] == "selector" and e["name"] == "variance"]
+    assert len(variance) == 1, f"variance is not listed once in: {out}"
+    assert variance[0]["package"] == META["name"] == "afd-bench-variance"
+    assert variance[0]["version"] == META["version"]
+    assert variance[0]["summary"].startswith("Keep the features whose values vary")
+    builtin = {e["name"]: e for e in entries if e["kind"] == "selector"}
+    assert builtin["all"]["package"] == "afd-bench"
+
+
+def test_installed_plugin_runs_in_a_comparison(plugin_python, tmp_path):
+    out_dir = tmp_path / "results"
+    _run([str(plugin_python), "-m", "afd_bench", "compare", "--domain", "pong",
+          "--selectors", "variance", "--solvers", "mc", "--seeds", "1", "--scale", "quick",
+          "-o", str(out_dir)], tmp_path)
+    report = _run([str(plugin_python), "-m", "afd_bench", "report", str(out_dir),
+                   "--format", "json"], tmp_path).stdout
+    runs = [r for r in _json_objects(report) if r.get("selector") == "variance"]
+    assert len(runs) == 1, report
+    run = runs[0]
+    assert run["status"] == "ok", run.get("error")
+    assert run["solver"] == "mc" and run["domain"] == "pong"
+    # Pong's five features all vary in the demonstrations: the control keeps them all.
+    assert run["n_selected"] == len(run["selected_features"]) == 5
+
+
+def test_plugin_authors_tests_pass_against_the_installed_plugin(plugin_python):
+    _run([str(plugin_python), "-P", "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"],
+         EXAMPLE)
