@@ -1,0 +1,162 @@
+"""``mc``: Monte Carlo control with exploring starts in the abstract space (Algorithm 1).
+
+Each training episode starts from ``reset(options={"exploring_start": True})`` (a random
+reachable state) with a uniformly random first action, then follows the greedy policy of the
+current table, ties broken at random (``solvers.tabular.choose``).  After the episode, the
+first-visit return of every visited (abstract state, action) pair is added to that pair's
+average (an incremental mean, so no return lists are kept), discounted by the domain's
+``gamma``; the greedy policy is improved implicitly, since it is read from the table.
+
+Truncated episodes.  When the domain's time limit cuts an episode, the returns-so-far are
+averaged like any other return.  The time limit is part of the task: a domain's score (Pong's
+return "within 400 steps") counts only rewards before the cut, and an exploring start keeps
+the elapsed time of the game it was taken from.  So the return observed up to the cut is an
+unbiased sample of the return-to-go the metric measures, with no bootstrapping needed.  (The
+alternative, ignoring the tail, would bias every late-game value downwards, and under
+``gamma = 1`` there is no tail length that can be ignored safely.)  The solver never cuts an
+episode itself: the step budget is checked between episodes.
+
+Abstract states are the chosen features of the observation (``Task.features``); the table is
+dense or hashed as ``solvers.tabular.make_table`` decides.  Policy size is the number of
+stored state-action values (``QTable.size``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from afd_bench.abstraction import Abstraction
+from afd_bench.evaluation import train_loop
+from afd_bench.hookspecs import hookimpl
+from afd_bench.solvers.base import LearnResult, Solver, Task
+from afd_bench.solvers.tabular import GreedyTablePolicy, choose, make_table
+from afd_bench.tables import QTable
+
+
+def key_function(abstraction: Abstraction) -> Callable[[np.ndarray], int]:
+    """A fast state key for ``abstraction``'s features: plain-int mixed-radix arithmetic.
+
+    For a dense abstraction it equals ``abstraction.key``.  A hashed abstraction whose state
+    count still fits in 63 bits (Pong's full space: 6 million states) gets the exact
+    mixed-radix index too, which cannot collide and costs a fraction of a digest; beyond that
+    the abstraction's 64-bit digest is used.  Tables filled with these keys must be read with
+    the same function (``KeyedGreedyPolicy``).
+    """
+    if not abstraction.dense and abstraction.n_states >= 2**63:
+        return abstraction.key
+    card = [int(c) for c in abstraction.cardinalities]
+    radix = [1] * len(card)
+    for i in range(len(card) - 2, -1, -1):
+        radix[i] = radix[i + 1] * card[i + 1]
+    pairs = list(zip(abstraction.features.tolist(), radix, strict=True))
+
+    def key(obs: np.ndarray) -> int:
+        values = obs.tolist()
+        k = 0
+        for f, r in pairs:
+            k += values[f] * r
+        return k
+
+    return key
+
+
+class KeyedGreedyPolicy(GreedyTablePolicy):
+    """``GreedyTablePolicy`` reading the table through ``key_function`` (same tie rule)."""
+
+    def __init__(self, table: QTable):
+        super().__init__(table)
+        self.key = key_function(table.abstraction)
+
+    def act(self, obs: np.ndarray) -> int:
+        q = self.table.values(self.key(obs))
+        return 0 if q is None else int(np.argmax(q))
+
+
+def greedy_action(q: np.ndarray, rng: np.random.Generator) -> int:
+    """Greedy with random tie-breaking, exactly as ``choose(q, n, rng)`` but fast without ties."""
+    values = q.tolist()
+    best = max(values)
+    if values.count(best) == 1:
+        return values.index(best)
+    return choose(q, len(values), rng)
+
+
+class MonteCarlo(Solver):
+    """Monte Carlo control with exploring starts, first-visit averages, greedy improvement.
+
+    Args:
+        exploring_starts: start each episode from ``reset(options={"exploring_start": True})``
+            with a random first action (False: the domain's ordinary start and policy action).
+        epsilon: chance of a random action at every later step (0: the paper's greedy policy).
+        init: initial value of every state-action pair.
+    """
+
+    name = "mc"
+
+    def __init__(self, *, exploring_starts: bool = True, epsilon: float = 0.0,
+                 init: float = 0.0):
+        self.exploring_starts = exploring_starts
+        self.epsilon = epsilon
+        self.init = init
+
+    def learn(self, task: Task) -> LearnResult:
+        if not 0.0 <= float(self.epsilon) <= 1.0:
+            raise ValueError(f"epsilon must lie in [0, 1], got {self.epsilon!r}")
+        env = task.domain_factory()
+        table = make_table(task, init=float(self.init))
+        key = key_function(table.abstraction)
+        rng = task.rng(0)
+        env.reset(seed=int(rng.integers(2**31 - 1)))
+        gamma = float(env.gamma)
+        n_actions = table.n_actions
+        epsilon = float(self.epsilon)
+        options = {"exploring_start": True} if self.exploring_starts else None
+        q, n = table.q, table.n
+
+        def run_episode(_: int) -> int:
+            nonlocal q, n
+            obs, _info = env.reset(options=options)
+            rows: list[int] = []
+            actions: list[int] = []
+            rewards: list[float] = []
+            first = True
+            while True:
+                r = table.row(key(obs))
+                if table.q is not q:  # a hashed table grew
+                    q, n = table.q, table.n
+                if (first and self.exploring_starts) or r < 0:
+                    a = int(rng.integers(n_actions))
+                elif epsilon > 0.0:
+                    a = choose(q[r], n_actions, rng, epsilon)
+                else:
+                    a = greedy_action(q[r], rng)
+                first = False
+                obs, reward, terminated, truncated, _info = env.step(a)
+                rows.append(r)
+                actions.append(a)
+                rewards.append(float(reward))
+                if terminated or truncated:
+                    break
+            # first-visit returns: scan backwards; the earliest visit's return is kept last
+            g = 0.0
+            returns: dict[tuple[int, int], float] = {}
+            for t in range(len(rows) - 1, -1, -1):
+                g = rewards[t] + gamma * g
+                if rows[t] >= 0:
+                    returns[(rows[t], actions[t])] = g
+            for (r, a), g in returns.items():
+                n[r, a] += 1
+                q[r, a] += (g - q[r, a]) / n[r, a]
+            return len(rows)
+
+        return train_loop(task, run_episode, lambda: KeyedGreedyPolicy(table),
+                          lambda: table.size,
+                          info={"table": "dense" if table.abstraction.dense else "hashed",
+                                "abstract_states": table.abstraction.n_states})
+
+
+@hookimpl
+def afd_register_solvers(registry):
+    registry.add(MonteCarlo)
