@@ -103,8 +103,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", default=DEFAULT_OUTPUT, metavar="DIR",
                    help=f"output folder (default: ./{DEFAULT_OUTPUT}/)")
     ex = c.add_mutually_exclusive_group()
-    ex.add_argument("--jobs", type=_positive_int, default=1, metavar="N",
-                    help="local worker processes (default 1: in this process)")
+    ex.add_argument("--jobs", type=_positive_int, default=_default_jobs(), metavar="N",
+                    help="local worker processes (default: one per CPU core; 1 runs in "
+                         "this process)")
     ex.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler, tcp://host:8786")
     c.add_argument("--timeout", type=_positive_float, metavar="S",
                    help="seconds per run (overrides the suite)")
@@ -118,6 +119,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="html, md, csv or json (default: from FILE's extension, else html)")
     _global_options(c, suppress=True)
     return p
+
+
+def _default_jobs() -> int:
+    """One worker per usable core (at most 8): the grid's runs are independent."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, min(8, cores))
 
 
 def _positive_int(text: str) -> int:
