@@ -1,0 +1,145 @@
+"""``direct-lfd``: a decision tree trained on the demonstrations, played as the policy.
+
+The paper's direct learning-from-demonstration baseline (Sec. 4): a classifier from *all* the
+state features to the teacher's action, used directly as the policy.  It learns nothing from
+reward, so its result has no training episodes and a single curve point.
+
+``tree="cart"`` is scikit-learn's ``DecisionTreeClassifier(criterion="entropy")`` -- CART grown
+with the entropy criterion, not Quinlan's C4.5; ``tree="c45"`` uses
+``afd_bench.c45_tree.C45Classifier``.  A scikit-learn tree is played by walking its
+``tree_`` arrays (plain Python lists): about 10 us per observation of 306 features, against
+about 380 us for ``predict`` on a one-row array.  The policy size is the number of leaves
+(each stores one action).
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+from typing import Any
+
+import numpy as np
+from sklearn.tree import DecisionTreeClassifier
+
+from afd_bench.errors import AfdBenchError
+from afd_bench.evaluation import evaluate
+from afd_bench.hookspecs import hookimpl
+from afd_bench.solvers.base import CurvePoint, LearnResult, Policy, Solver, Task
+
+
+class TreePolicy(Policy):
+    """Plays a fitted scikit-learn tree: one root-to-leaf walk per observation.
+
+    Args:
+        model: A fitted ``DecisionTreeClassifier`` (anything with ``tree_`` and ``classes_``).
+        columns: For each tree input column, its index in the observation.
+    """
+
+    def __init__(self, model: Any, columns: np.ndarray):
+        t = model.tree_
+        cols = np.asarray(columns, dtype=np.int64)
+        self._left = t.children_left.tolist()
+        self._right = t.children_right.tolist()
+        self._feature = [int(cols[f]) if f >= 0 else -1 for f in t.feature.tolist()]
+        self._threshold = t.threshold.tolist()
+        classes = np.asarray(model.classes_)
+        leaf = classes[np.argmax(t.value[:, 0, :], axis=1)]
+        self._action = [int(a) for a in leaf]
+        self.n_leaves = int(np.count_nonzero(t.children_left == -1))
+
+    def act(self, obs: np.ndarray) -> int:
+        x = obs.tolist() if isinstance(obs, np.ndarray) else list(obs)  # Python ints compare fast
+        left, right, feat, thr = self._left, self._right, self._feature, self._threshold
+        node = 0
+        while left[node] != -1:
+            node = left[node] if x[feat[node]] <= thr[node] else right[node]
+        return self._action[node]
+
+
+class PredictPolicy(Policy):
+    """Plays any fitted classifier through ``predict`` (for trees without ``tree_`` arrays)."""
+
+    def __init__(self, model: Any, columns: np.ndarray):
+        self.model, self.columns = model, np.asarray(columns, dtype=np.int64)
+
+    def act(self, obs: np.ndarray) -> int:
+        return int(self.model.predict(np.asarray(obs)[self.columns][None, :])[0])
+
+
+class DirectLfD(Solver):
+    """Direct LfD: an entropy decision tree on all features of the demonstrations.
+
+    Args:
+        tree: ``"cart"`` (scikit-learn's entropy tree) or ``"c45"``.
+        min_samples_leaf: Fewest demonstration samples in a leaf.
+        max_depth: Depth limit (None: unlimited).
+        random_state: Seed of the tree (scikit-learn breaks ties between equally good splits
+            at random); None draws one from the task's seed.
+    """
+
+    name = "direct-lfd"
+    uses_features = False
+    needs_demos = True
+
+    def __init__(self, *, tree: str = "cart", min_samples_leaf: int = 1,
+                 max_depth: int | None = None, random_state: int | None = None):
+        self.tree = tree
+        self.min_samples_leaf = min_samples_leaf
+        self.max_depth = max_depth
+        self.random_state = random_state
+
+    def _model(self, seed: int) -> Any:
+        params = {"min_samples_leaf": self.min_samples_leaf, "max_depth": self.max_depth,
+                  "random_state": seed}
+        if self.tree == "cart":
+            return DecisionTreeClassifier(criterion="entropy", **params)
+        if self.tree == "c45":
+            try:
+                from afd_bench.c45_tree import C45Classifier
+            except ImportError as exc:
+                raise AfdBenchError("tree='c45' needs afd_bench.c45_tree.C45Classifier, which "
+                                    f"could not be imported ({exc}); use tree='cart'") from exc
+            accepted = inspect.signature(C45Classifier).parameters
+            return C45Classifier(**{k: v for k, v in params.items() if k in accepted})
+        raise AfdBenchError(f"direct-lfd: tree must be 'cart' or 'c45', got {self.tree!r}")
+
+    def learn(self, task: Task) -> LearnResult:
+        demos = task.demos
+        if demos is None or len(demos) == 0:
+            raise AfdBenchError("direct-lfd needs demonstrations, and the demo set is empty")
+        start = time.perf_counter()
+        names = list(task.feature_names)
+        missing = [f for f in demos.feature_names if f not in names]
+        if missing:
+            raise AfdBenchError(f"direct-lfd: demonstration feature {missing[0]!r} is not a "
+                                f"feature of the domain")
+        columns = np.array([names.index(f) for f in demos.feature_names], dtype=np.int64)
+        seed = (int(task.rng(0).integers(2**31 - 1)) if self.random_state is None
+                else int(self.random_state))
+        X, y = demos.X, demos.y
+        model = self._model(seed).fit(X, y)
+        if hasattr(model, "tree_"):
+            policy: Policy = TreePolicy(model, columns)
+            size = policy.n_leaves  # type: ignore[attr-defined]
+        else:
+            policy = PredictPolicy(model, columns)
+            size = int(getattr(model, "n_leaves_", 0) or 0)
+        fit_seconds = time.perf_counter() - start
+        env = task.domain_factory()
+        ev = evaluate(env, policy, task.eval_seeds)
+        seconds = time.perf_counter() - start
+        point = CurvePoint(episodes=0, steps=0, metric=ev.metric(env.metric), policy_size=size,
+                           seconds=seconds)
+        if task.progress is not None:
+            task.progress({"episodes": 0, "steps": 0, "metric": point.metric, "budget": 0})
+        train_acc = float(np.mean(model.predict(X) == y))
+        return LearnResult(policy=policy, curve=[point], episodes=0, steps=0,
+                           policy_size=size, seconds=seconds,
+                           info={"tree": self.tree, "random_state": seed,
+                                 "train_accuracy": train_acc, "fit_seconds": fit_seconds,
+                                 "n_samples": int(len(y))})
+
+
+@hookimpl
+def afd_register_solvers(registry):
+    registry.add(DirectLfD)

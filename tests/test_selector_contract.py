@@ -1,0 +1,62 @@
+"""Every registered selector honours the scikit-learn estimator contract and finds known features.
+
+The selector list is read from the plugin registry when this module is imported, so a selector
+added later (built in or from an installed plugin) is checked without editing this file.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sklearn.base import clone
+from sklearn.utils.estimator_checks import parametrize_with_checks
+
+from afd_bench.plugins import load_plugins
+from afd_bench.testing import synthetic_selection_data
+
+#: Checks that cannot apply to a selector of integer-coded discrete features, by selector
+#: name ("*": every selector), each with its reason.  None are needed today: the shared
+#: ``DemoSelector.fit`` maps the float matrices of scikit-learn's checks to per-column codes,
+#: so the checks run unchanged.  Add an entry here -- never skip a check silently.
+EXPECTED_FAILED_CHECKS: dict[str, dict[str, str]] = {"*": {}}
+
+
+def _seeded(est):
+    if "random_state" in est.get_params(deep=False) and est.get_params()["random_state"] is None:
+        est.set_params(random_state=0)
+    return est
+
+
+def _registered_selectors():
+    registry = load_plugins().selectors
+    return [_seeded(registry.get(name)()) for name in registry.names()]
+
+
+SELECTORS = _registered_selectors()
+
+
+def _expected_failures(est) -> dict[str, str]:
+    return {**EXPECTED_FAILED_CHECKS["*"], **EXPECTED_FAILED_CHECKS.get(type(est).name, {})}
+
+
+def test_the_registry_has_selectors():
+    names = [type(s).name for s in SELECTORS]
+    assert "all" in names and "c45-greedy" in names
+
+
+@parametrize_with_checks(SELECTORS, expected_failed_checks=_expected_failures)
+def test_scikit_learn_estimator_checks(estimator, check):
+    check(estimator)
+
+
+@pytest.mark.parametrize("selector", SELECTORS, ids=lambda s: type(s).name)
+def test_keeps_the_two_relevant_features(selector):
+    data = synthetic_selection_data()
+    fitted = clone(selector).fit(data["X"], data["y"], groups=data["groups"],
+                                 episodes=data["episodes"])
+    support = np.asarray(fitted.get_support())
+    assert support.dtype == bool and support.shape == (data["X"].shape[1],)
+    kept = set(np.flatnonzero(support).tolist())
+    assert set(data["relevant"]) <= kept, (
+        f"{type(selector).name} kept {sorted(kept)}; the actions depend on "
+        f"{list(data['relevant'])}")
