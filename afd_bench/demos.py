@@ -44,6 +44,11 @@ class Demonstrations:
         return self.table.loc[:, list(self.feature_names)].to_numpy(dtype=np.int64)
 
     @property
+    def features_frame(self) -> pd.DataFrame:
+        """The feature columns as an int64 DataFrame (selectors keep the names)."""
+        return self.table.loc[:, list(self.feature_names)].astype(np.int64)
+
+    @property
     def y(self) -> np.ndarray:
         """The action index of each sample."""
         return self.table["action"].to_numpy(dtype=np.int64)

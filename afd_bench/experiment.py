@@ -207,7 +207,8 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
     trace = None
     if solver.uses_features and demos is not None:
         selector = _with_random_state(selector, ss)
-        selector.fit(demos.X, demos.y, groups=demos.teachers, episodes=demos.episode_ids)
+        selector.fit(demos.features_frame, demos.y, groups=demos.teachers,
+                     episodes=demos.episode_ids)
         mask = np.asarray(selector.get_support(), dtype=bool)
         features: tuple[int, ...] | None = tuple(int(i) for i in np.flatnonzero(mask))
         trace = getattr(selector, "trace_", None)

@@ -76,12 +76,14 @@ class L1Selector(DemoSelector):
                 full.fit(Z, y)
                 kept = self._kept(full.coef_, owner, p)
                 path.append({"C": float(C), "accuracy": acc, "n_kept": int(kept.sum()),
-                             "kept": np.flatnonzero(kept).tolist()})
+                             "kept": np.flatnonzero(kept).tolist(),
+                             "n_iter": int(np.max(full.n_iter_))})
         best_gain = max(e["accuracy"] for e in path) - base
         ok = [e for e in path if within(e["accuracy"] - base, best_gain, self.tol)
               and e["n_kept"] > 0]
         chosen = min(ok or path, key=lambda e: (e["n_kept"], -e["accuracy"]))
         self.C_ = chosen["C"]
+        self.n_iter_ = chosen["n_iter"]
         self.trace_ = {"majority_accuracy": base, "path": path, "chosen_C": chosen["C"]}
         mask = np.zeros(p, dtype=bool)
         mask[chosen["kept"]] = True
