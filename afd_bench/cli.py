@@ -103,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", default=DEFAULT_OUTPUT, metavar="DIR",
                    help=f"output folder (default: ./{DEFAULT_OUTPUT}/)")
     ex = c.add_mutually_exclusive_group()
-    ex.add_argument("--jobs", type=_positive_int, default=_default_jobs(), metavar="N",
+    ex.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
                     help="local worker processes (default: one per CPU core; 1 runs in "
                          "this process)")
     ex.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler, tcp://host:8786")
@@ -414,7 +414,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                                         "title": title})
         print(f"afd-bench: suite {suite.name!r} at scale {args.scale} into {out}",
               file=sys.stderr)
-        summary = compare(specs, store, jobs=args.jobs, dask=args.dask,
+        summary = compare(specs, store, jobs=args.jobs or _default_jobs(), dask=args.dask,
                           progress=ProgressPrinter(sys.stderr))
         results = [r for r in (store.get(s.run_id) for s in specs) if r is not None]
     from afd_bench.reports import write_html

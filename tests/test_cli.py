@@ -148,7 +148,7 @@ solver_params = { fail = true }
 
 def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     out_dir = tmp_path / "out"
-    code, out, err = run_cli(capsys, "compare", failing_suite(tmp_path), "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", failing_suite(tmp_path), "-o", out_dir)
     assert code == 1
     assert "8 runs: 6 ok, 2 failed" in out
     assert "failed: line / Broken / demos all / seed 0" in out
@@ -163,7 +163,7 @@ def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     calls = len(conftest.LEARN_CALLS)
     assert calls == 6  # 2 AfD + 2 RL + 2 broken
     # Resume: only the failed runs are tried again.
-    code, out, err = run_cli(capsys, "compare", failing_suite(tmp_path), "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", failing_suite(tmp_path), "-o", out_dir)
     assert code == 1 and "(2 run now, 6 already done)" in out
     assert len(conftest.LEARN_CALLS) == calls + 2
     # The report, as JSON for scripts.
@@ -195,23 +195,23 @@ def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
 def test_interrupted_compare_resumes(toy_plugin, toy_suite, tmp_path, capsys):
     out_dir = tmp_path / "out"
     conftest.INTERRUPT_AT[0] = 2  # Ctrl-C during the second run
-    code, out, err = run_cli(capsys, "compare", toy_suite, "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "-o", out_dir)
     assert code == 130
     assert "afd-bench: interrupted; 1 runs saved; run the same command again to resume" in err
     assert "Traceback" not in err
     with Store(out_dir) as store:
         assert len(store) == 1
     conftest.INTERRUPT_AT[0] = None
-    code, out, err = run_cli(capsys, "compare", toy_suite, "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "-o", out_dir)
     assert code == 0 and "6 runs: 6 ok (5 run now, 1 already done)" in out
     assert len(conftest.LEARN_CALLS) == 2 + 3
-    code, out, err = run_cli(capsys, "compare", toy_suite, "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "-o", out_dir)
     assert code == 0 and "(0 run now, 6 already done)" in out
     assert len(conftest.LEARN_CALLS) == 5
 
 
 def test_compare_grid_on_a_domain(toy_plugin, toy_suite, tmp_path, capsys):
-    code, out, _ = run_cli(capsys, "compare", toy_suite, "--domain", "toy-line", "--selectors",
+    code, out, _ = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "--domain", "toy-line", "--selectors",
                            "toy-pick", "--solvers", "toy-q,teacher", "--seeds", 1,
                            "--demos", "steady", "--timeout", 60, "-o", tmp_path / "o")
     assert code == 0 and "2 runs: 2 ok" in out
@@ -308,7 +308,7 @@ def test_end_to_end_on_pong(tmp_path, capsys):
     """The real Table 1 methods on Pong, at a tiny budget: every run finishes and reports."""
     suite = tmp_path / "pong.toml"
     suite.write_text(PONG_SUITE)
-    code, out, err = run_cli(capsys, "compare", suite, "-o", tmp_path / "out")
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", suite, "-o", tmp_path / "out")
     assert code == 0, out + err
     assert "4 runs: 4 ok" in out
     code, out, _ = run_cli(capsys, "report", tmp_path / "out", "--format", "json")
