@@ -1,0 +1,119 @@
+"""``q-learning``: tabular one-step Q-learning with epsilon-greedy exploration.
+
+After every step the pair just played moves towards the bootstrapped target,
+``Q(s, a) += alpha * (r + gamma max_b Q(s', b) - Q(s, a))``.  Termination and truncation
+differ: when the episode *terminates* the target is ``r`` alone (the terminal state is worth
+nothing); when the time limit *truncates* it, the state reached is not terminal, so the target
+still bootstraps from ``max_b Q(s', b)`` (a state never stored counts as ``init``).
+
+Q-learning is the bootstrapping learner of the paper's Sec. 3.2: in an abstract space that
+collapses states of different value (the ``chain`` domain) its targets mix the values of the
+states behind one abstract state, and it can settle on the wrong action where Monte Carlo,
+which averages real returns, does not.
+
+Exploration: ``epsilon`` at episode ``i`` is ``max(epsilon_min, epsilon * epsilon_decay**i)``;
+greedy ties are broken at random (as ``solvers.tabular.choose``).  Episodes start from the
+domain's ordinary ``reset()``, or from exploring starts (``reset(options={"exploring_start":
+True})``) when ``exploring_starts`` is set.  The table covers the task's feature subset
+(``solvers.tabular.make_table``: dense, or hashed with a cap on stored states); policy size is
+the number of stored state-action values (``QTable.size``).
+"""
+
+from __future__ import annotations
+
+from afd_bench.evaluation import train_loop
+from afd_bench.hookspecs import hookimpl
+from afd_bench.solvers.base import LearnResult, Solver, Task
+from afd_bench.solvers.monte_carlo import KeyedGreedyPolicy, greedy_action, key_function
+from afd_bench.solvers.tabular import make_table
+
+
+class QLearning(Solver):
+    """Tabular Q-learning, epsilon-greedy, on any feature subset.
+
+    Args:
+        alpha: Step size in (0, 1].
+        epsilon: Initial exploration rate in [0, 1].
+        epsilon_decay: Factor applied to epsilon after every episode (1: constant).
+        epsilon_min: Floor of the decayed exploration rate.
+        init: Initial value of every state-action pair (optimistic values explore).
+        exploring_starts: Start each episode from a random state (the domain's exploring
+            start) instead of the ordinary start.
+    """
+
+    name = "q-learning"
+
+    def __init__(self, *, alpha: float = 0.1, epsilon: float = 0.1, epsilon_decay: float = 1.0,
+                 epsilon_min: float = 0.0, init: float = 0.0, exploring_starts: bool = False):
+        self.alpha = alpha
+        self.epsilon = epsilon
+        self.epsilon_decay = epsilon_decay
+        self.epsilon_min = epsilon_min
+        self.init = init
+        self.exploring_starts = exploring_starts
+
+    def _check(self) -> None:
+        if not 0.0 < float(self.alpha) <= 1.0:
+            raise ValueError(f"alpha must lie in (0, 1], got {self.alpha!r}")
+        for label in ("epsilon", "epsilon_min", "epsilon_decay"):
+            value = float(getattr(self, label))
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{label} must lie in [0, 1], got {value!r}")
+
+    def learn(self, task: Task) -> LearnResult:
+        self._check()
+        env = task.domain_factory()
+        init = float(self.init)
+        table = make_table(task, init=init)
+        key = key_function(table.abstraction)
+        rng = task.rng(0)
+        env.reset(seed=int(rng.integers(2**31 - 1)))
+        gamma = float(env.gamma)
+        n_actions = table.n_actions
+        alpha = float(self.alpha)
+        options = {"exploring_start": True} if self.exploring_starts else None
+        uniforms: list[float] = []
+
+        def uniform() -> float:
+            if not uniforms:  # exploration coins, drawn in chunks
+                uniforms.extend(rng.random(512).tolist())
+            return uniforms.pop()
+
+        def run_episode(i: int) -> int:
+            eps = max(float(self.epsilon_min),
+                      float(self.epsilon) * float(self.epsilon_decay) ** i)
+            obs, _info = env.reset(options=options)
+            r = table.row(key(obs))
+            steps = 0
+            while True:
+                if r < 0 or uniform() < eps:
+                    a = int(rng.integers(n_actions))
+                else:
+                    a = greedy_action(table.q[r], rng)
+                obs, reward, terminated, truncated, _info = env.step(a)
+                steps += 1
+                if terminated:
+                    target = float(reward)
+                    r2 = -1
+                else:
+                    # after a cut the next state is never acted in: read it, do not store it
+                    r2 = table.row(key(obs), create=not truncated)
+                    tail = float(table.q[r2].max()) if r2 >= 0 else init
+                    target = float(reward) + gamma * tail
+                if r >= 0:
+                    q = table.q  # a hashed table may have grown
+                    q[r, a] += alpha * (target - q[r, a])
+                    table.n[r, a] += 1
+                if terminated or truncated:
+                    return steps
+                r = r2
+
+        return train_loop(task, run_episode, lambda: KeyedGreedyPolicy(table),
+                          lambda: table.size,
+                          info={"table": "dense" if table.abstraction.dense else "hashed",
+                                "abstract_states": table.abstraction.n_states})
+
+
+@hookimpl
+def afd_register_solvers(registry):
+    registry.add(QLearning)
