@@ -230,6 +230,7 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
                 max_table_entries=spec.max_table_entries, deadline=deadline)
     learned: LearnResult = solver.learn(task)
     final = evaluate(env, learned.policy, _seeds(ss, STREAM_FINAL, ev.final_episodes))
+    policy_score = _jsonable(env.score_policy(learned.policy)) or {}
     selected = list(task.feature_names) if solver.uses_features else names
     key = set(getattr(env, "key_features", ()) or ())
     metrics = {
@@ -250,11 +251,12 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
         "n_demo_samples": 0 if demos is None else len(demos),
         "n_demo_episodes": 0 if demos is None else demos.n_episodes,
         "key_features_kept": (sorted(key & set(selected)) if key else None),
+        "policy_score": policy_score,
     }
     return RunResult(spec=spec, status="ok", metrics=metrics, selected_features=selected,
                      selector_trace=_jsonable(trace),
                      curve=[p.to_json() for p in learned.curve],
-                     info=_jsonable({**learned.info,
+                     info=_jsonable({**learned.info, **policy_score,
                                      **({"best_teacher": demos.info["best_teacher"]}
                                         if demos is not None and "best_teacher" in demos.info
                                         else {})}),

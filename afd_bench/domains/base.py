@@ -8,7 +8,8 @@ ground-truth ``key_features`` used only to score selectors.  ``teachers()`` retu
 synthetic demonstrators standing in for the paper's human subjects.
 
 ``reset(seed=..., options={"exploring_start": True})`` starts from a random *reachable*
-state, for Monte Carlo control with exploring starts.
+state, for Monte Carlo control with exploring starts.  ``score_policy(policy)`` may return
+domain-specific scores of a learned policy (e.g. whether it is optimal in every state).
 """
 
 from __future__ import annotations
@@ -75,6 +76,14 @@ class Domain(gym.Env):
     def teachers(self) -> Sequence[Teacher]:
         """The domain's synthetic demonstrators (none by default)."""
         return []
+
+    def score_policy(self, policy: Any) -> dict[str, float]:
+        """Domain-specific scores of a learned policy, stored with the run's metrics.
+
+        Default: none.  ``chain`` says whether the greedy action is optimal in every state
+        (the Markov-break experiment); a domain with known optimal actions can do the same.
+        """
+        return {}
 
     def params(self) -> dict[str, Any]:
         """The constructor parameters, for provenance (override when there are any)."""
