@@ -1,10 +1,14 @@
 """Map a full observation to the abstract state of a feature subset.
 
-When the product of the chosen features' cardinalities is at most ``dense_limit`` the
-abstract state is a mixed-radix integer (``index``), so tables can be plain arrays.
-Otherwise the key is a 64-bit BLAKE2b digest of the chosen values: the raw Frogger space has
-~10^200 states, so only visited states may be stored.  With 2 million stored states the chance
-of any digest collision is about 1e-7.
+The key of an abstract state is its mixed-radix index over the chosen features whenever the
+state count fits in 63 bits (exact: no two states share a key).  When that count is at most
+``dense_limit`` too, tables are plain arrays indexed by it (``dense``); otherwise they store
+only visited states in a hash (Pong's full space: 6 million states).  Beyond 63 bits the key
+is a 64-bit BLAKE2b digest of the chosen values: the raw Frogger space has ~10^150 states, and
+with 2 million stored states the chance of any digest collision is about 1e-7.
+
+``key`` runs once per environment step, so it is plain-integer arithmetic on ``tolist()``
+values: several times faster than numpy calls on arrays of five elements.
 """
 
 from __future__ import annotations
@@ -33,25 +37,29 @@ class Abstraction:
             size *= int(c)
         self.n_states = size
         self.dense = size <= dense_limit
-        if self.dense:
-            radix = np.ones(len(idx), dtype=np.int64)
+        self.exact = size < 2**63
+        radix = [1] * len(idx)
+        if self.exact:
             for i in range(len(idx) - 2, -1, -1):
-                radix[i] = radix[i + 1] * self.cardinalities[i + 1]
-            self._radix = radix
-        self._all = features is None
+                radix[i] = radix[i + 1] * int(self.cardinalities[i + 1])
+        self._radix = np.asarray(radix, dtype=np.int64)
+        self._pairs = list(zip(idx.tolist(), radix, strict=True))
+        self._wide = bool(self.cardinalities.size) and int(self.cardinalities.max()) >= 256
 
     def key(self, obs: np.ndarray) -> int:
-        """The abstract state of ``obs``: a dense index, or a 64-bit digest when hashed."""
-        sub = obs if self._all else obs[self.features]
-        if self.dense:
-            return int(np.dot(sub, self._radix))
-        data = np.ascontiguousarray(sub, dtype=np.uint8 if self.cardinalities.max() < 256
-                                    else np.int64).tobytes()
-        return int.from_bytes(hashlib.blake2b(data, digest_size=8).digest(), "little")
+        """The abstract state of ``obs``: its exact index, or a 64-bit digest (see above)."""
+        if self.exact:
+            values = obs.tolist()
+            k = 0
+            for f, r in self._pairs:
+                k += values[f] * r
+            return k
+        sub = np.ascontiguousarray(obs[self.features],
+                                   dtype=np.int64 if self._wide else np.uint8)
+        return int.from_bytes(hashlib.blake2b(sub.tobytes(), digest_size=8).digest(), "little")
 
     def keys(self, obs: np.ndarray) -> np.ndarray:
-        """Dense indices of many observations (rows); only for dense abstractions."""
-        if not self.dense:
+        """Keys of many observations (rows), vectorised where they are exact indices."""
+        if not self.exact:
             return np.array([self.key(o) for o in obs], dtype=np.uint64)
-        sub = obs if self._all else obs[:, self.features]
-        return sub.astype(np.int64) @ self._radix
+        return np.asarray(obs)[:, self.features].astype(np.int64) @ self._radix

@@ -148,7 +148,8 @@ solver_params = { fail = true }
 
 def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     out_dir = tmp_path / "out"
-    code, out, err = run_cli(capsys, "compare", "--jobs", "1", failing_suite(tmp_path), "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", failing_suite(tmp_path),
+                             "-o", out_dir)
     assert code == 1
     assert "8 runs: 6 ok, 2 failed" in out
     assert "failed: line / Broken / demos all / seed 0" in out
@@ -163,7 +164,8 @@ def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     calls = len(conftest.LEARN_CALLS)
     assert calls == 6  # 2 AfD + 2 RL + 2 broken
     # Resume: only the failed runs are tried again.
-    code, out, err = run_cli(capsys, "compare", "--jobs", "1", failing_suite(tmp_path), "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", failing_suite(tmp_path),
+                             "-o", out_dir)
     assert code == 1 and "(2 run now, 6 already done)" in out
     assert len(conftest.LEARN_CALLS) == calls + 2
     # The report, as JSON for scripts.
@@ -211,8 +213,8 @@ def test_interrupted_compare_resumes(toy_plugin, toy_suite, tmp_path, capsys):
 
 
 def test_compare_grid_on_a_domain(toy_plugin, toy_suite, tmp_path, capsys):
-    code, out, _ = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "--domain", "toy-line", "--selectors",
-                           "toy-pick", "--solvers", "toy-q,teacher", "--seeds", 1,
+    code, out, _ = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "--domain", "toy-line",
+                           "--selectors", "toy-pick", "--solvers", "toy-q,teacher", "--seeds", 1,
                            "--demos", "steady", "--timeout", 60, "-o", tmp_path / "o")
     assert code == 0 and "2 runs: 2 ok" in out
     with Store(tmp_path / "o") as store:

@@ -11,7 +11,8 @@ from afd_bench.domains.pong import Pong
 from afd_bench.evaluation import evaluate
 from afd_bench.plugins import get_solver
 from afd_bench.solvers.base import Budget, EvalSettings, Task
-from afd_bench.solvers.monte_carlo import KeyedGreedyPolicy, MonteCarlo, key_function
+from afd_bench.solvers.monte_carlo import MonteCarlo
+from afd_bench.solvers.tabular import GreedyTablePolicy
 from afd_bench.testing import check_solver
 
 
@@ -129,23 +130,24 @@ def test_without_exploring_starts_too():
     assert result.max_reached_episode is not None
 
 
-def test_fast_keys_match_the_abstraction():
+def test_keys_are_exact_indices_even_for_hashed_tables():
     rng = np.random.default_rng(0)
     for features in (None, (0, 1, 2, 3), (4, 1)):
         ab = Abstraction(Pong.cardinalities, features)
-        key = key_function(ab)
         obs = rng.integers(0, np.asarray(Pong.cardinalities), size=(50, 5))
-        if ab.dense:
-            assert [key(o) for o in obs] == [ab.key(o) for o in obs]
-        else:  # hashed: still one distinct key per distinct abstract state
-            assert len({key(o) for o in obs}) == len({tuple(o) for o in obs})
+        keys = [ab.key(o) for o in obs]
+        assert keys == ab.keys(obs).tolist()  # the vectorised path agrees
+        cols = list(range(5)) if features is None else list(features)
+        assert len(set(keys)) == len({tuple(o[cols]) for o in obs})
+        assert all(0 <= k < ab.n_states for k in keys)
+    assert not Abstraction(Pong.cardinalities).dense  # 6M states: a hashed table, exact keys
 
 
 def test_pong_in_the_key_features_reaches_60():
     task = make_task(Pong, episodes=500, features=(0, 1, 2, 3), n_eval=10)
     result = MonteCarlo().learn(task)
     assert result.max_reached_episode is not None and result.max_reached_episode <= 300
-    assert isinstance(result.policy, KeyedGreedyPolicy)
+    assert isinstance(result.policy, GreedyTablePolicy)
     assert evaluate(Pong(), result.policy, range(500, 520)).mean_return == 60.0
     sizes = [p.policy_size for p in result.curve]
     assert sizes == sorted(sizes) and sizes[-1] == result.policy.table.size

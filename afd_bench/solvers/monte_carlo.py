@@ -23,64 +23,10 @@ stored state-action values (``QTable.size``).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
-import numpy as np
-
-from afd_bench.abstraction import Abstraction
 from afd_bench.evaluation import train_loop
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.tabular import GreedyTablePolicy, choose, make_table
-from afd_bench.tables import QTable
-
-
-def key_function(abstraction: Abstraction) -> Callable[[np.ndarray], int]:
-    """A fast state key for ``abstraction``'s features: plain-int mixed-radix arithmetic.
-
-    For a dense abstraction it equals ``abstraction.key``.  A hashed abstraction whose state
-    count still fits in 63 bits (Pong's full space: 6 million states) gets the exact
-    mixed-radix index too, which cannot collide and costs a fraction of a digest; beyond that
-    the abstraction's 64-bit digest is used.  Tables filled with these keys must be read with
-    the same function (``KeyedGreedyPolicy``).
-    """
-    if not abstraction.dense and abstraction.n_states >= 2**63:
-        return abstraction.key
-    card = [int(c) for c in abstraction.cardinalities]
-    radix = [1] * len(card)
-    for i in range(len(card) - 2, -1, -1):
-        radix[i] = radix[i + 1] * card[i + 1]
-    pairs = list(zip(abstraction.features.tolist(), radix, strict=True))
-
-    def key(obs: np.ndarray) -> int:
-        values = obs.tolist()
-        k = 0
-        for f, r in pairs:
-            k += values[f] * r
-        return k
-
-    return key
-
-
-class KeyedGreedyPolicy(GreedyTablePolicy):
-    """``GreedyTablePolicy`` reading the table through ``key_function`` (same tie rule)."""
-
-    def __init__(self, table: QTable):
-        super().__init__(table)
-        self.key = key_function(table.abstraction)
-
-    def act(self, obs: np.ndarray) -> int:
-        q = self.table.values(self.key(obs))
-        return 0 if q is None else int(np.argmax(q))
-
-
-def greedy_action(q: np.ndarray, rng: np.random.Generator) -> int:
-    """Greedy with random tie-breaking, exactly as ``choose(q, n, rng)`` but fast without ties."""
-    values = q.tolist()
-    best = max(values)
-    if values.count(best) == 1:
-        return values.index(best)
-    return choose(q, len(values), rng)
+from afd_bench.solvers.tabular import GreedyTablePolicy, choose, greedy_action, make_table
 
 
 class MonteCarlo(Solver):
@@ -106,7 +52,7 @@ class MonteCarlo(Solver):
             raise ValueError(f"epsilon must lie in [0, 1], got {self.epsilon!r}")
         env = task.domain_factory()
         table = make_table(task, init=float(self.init))
-        key = key_function(table.abstraction)
+        key = table.abstraction.key
         rng = task.rng(0)
         env.reset(seed=int(rng.integers(2**31 - 1)))
         gamma = float(env.gamma)
@@ -151,7 +97,7 @@ class MonteCarlo(Solver):
                 q[r, a] += (g - q[r, a]) / n[r, a]
             return len(rows)
 
-        return train_loop(task, run_episode, lambda: KeyedGreedyPolicy(table),
+        return train_loop(task, run_episode, lambda: GreedyTablePolicy(table),
                           lambda: table.size,
                           info={"table": "dense" if table.abstraction.dense else "hashed",
                                 "abstract_states": table.abstraction.n_states})

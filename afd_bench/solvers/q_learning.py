@@ -24,8 +24,7 @@ from __future__ import annotations
 from afd_bench.evaluation import train_loop
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.monte_carlo import KeyedGreedyPolicy, greedy_action, key_function
-from afd_bench.solvers.tabular import make_table
+from afd_bench.solvers.tabular import GreedyTablePolicy, greedy_action, make_table
 
 
 class QLearning(Solver):
@@ -65,7 +64,7 @@ class QLearning(Solver):
         env = task.domain_factory()
         init = float(self.init)
         table = make_table(task, init=init)
-        key = key_function(table.abstraction)
+        key = table.abstraction.key
         rng = task.rng(0)
         env.reset(seed=int(rng.integers(2**31 - 1)))
         gamma = float(env.gamma)
@@ -108,7 +107,7 @@ class QLearning(Solver):
                     return steps
                 r = r2
 
-        return train_loop(task, run_episode, lambda: KeyedGreedyPolicy(table),
+        return train_loop(task, run_episode, lambda: GreedyTablePolicy(table),
                           lambda: table.size,
                           info={"table": "dense" if table.abstraction.dense else "hashed",
                                 "abstract_states": table.abstraction.n_states})

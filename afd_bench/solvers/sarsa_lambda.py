@@ -28,8 +28,7 @@ import numpy as np
 from afd_bench.evaluation import train_loop
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.monte_carlo import KeyedGreedyPolicy, greedy_action, key_function
-from afd_bench.solvers.tabular import make_table
+from afd_bench.solvers.tabular import GreedyTablePolicy, greedy_action, make_table
 
 TRACES = ("replacing", "accumulating")
 
@@ -131,7 +130,7 @@ class SarsaLambda(Solver):
         self._check()
         env = task.domain_factory()
         table = make_table(task, init=float(self.init))
-        key = key_function(table.abstraction)
+        key = table.abstraction.key
         rng = task.rng(0)
         env.reset(seed=int(rng.integers(2**31 - 1)))
         gamma = float(env.gamma)
@@ -179,7 +178,7 @@ class SarsaLambda(Solver):
                     return steps
                 r, a = r2, a2
 
-        return train_loop(task, run_episode, lambda: KeyedGreedyPolicy(table),
+        return train_loop(task, run_episode, lambda: GreedyTablePolicy(table),
                           lambda: table.size,
                           info={"table": "dense" if table.abstraction.dense else "hashed",
                                 "abstract_states": table.abstraction.n_states})

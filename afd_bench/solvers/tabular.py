@@ -1,8 +1,9 @@
 """Pieces shared by the tabular solvers (mc, sarsa-lambda, q-learning).
 
 ``make_table`` builds the Q-table for a task's feature subset (dense array or capped hash),
-``GreedyTablePolicy`` is the greedy policy read from a table, and ``choose`` is the
-epsilon-greedy / greedy action choice with random tie-breaking during training.
+``GreedyTablePolicy`` is the greedy policy read from a table, and ``choose`` /
+``greedy_action`` are the epsilon-greedy / greedy choices with random tie-breaking used
+during training.
 """
 
 from __future__ import annotations
@@ -31,6 +32,15 @@ def choose(q: np.ndarray | None, n_actions: int, rng: np.random.Generator,
     return int(best[0] if len(best) == 1 else best[rng.integers(len(best))])
 
 
+def greedy_action(q: np.ndarray, rng: np.random.Generator) -> int:
+    """Greedy with random tie-breaking, exactly as ``choose(q, n, rng)``, fast without ties."""
+    values = q.tolist()
+    best = max(values)
+    if values.count(best) == 1:
+        return values.index(best)
+    return choose(q, len(values), rng)
+
+
 class GreedyTablePolicy(Policy):
     """Greedy in a Q-table; ties and unseen states go to the lowest action index.
 
@@ -39,7 +49,8 @@ class GreedyTablePolicy(Policy):
 
     def __init__(self, table: QTable):
         self.table = table
+        self.key = table.abstraction.key
 
     def act(self, obs: np.ndarray) -> int:
-        q = self.table.values(self.table.abstraction.key(obs))
+        q = self.table.values(self.key(obs))
         return 0 if q is None else int(np.argmax(q))
