@@ -32,10 +32,12 @@ class QTable:
             self.q = np.full((rows, n_actions), self.init)
             self.n = np.zeros((rows, n_actions), dtype=np.int64)
         else:
+            # Hashed tables hold up to millions of rows: 32-bit values and counts halve their
+            # memory (a Q-value needs no more than float32's 7 digits here).
             self._index = {}
             cap = min(1024, self.max_entries)
-            self.q = np.full((cap, n_actions), self.init)
-            self.n = np.zeros((cap, n_actions), dtype=np.int64)
+            self.q = np.full((cap, n_actions), self.init, dtype=np.float32)
+            self.n = np.zeros((cap, n_actions), dtype=np.int32)
         self._rows = 0
 
     def row(self, key: int, create: bool = True) -> int:
@@ -50,11 +52,13 @@ class QTable:
                 self.full = True
             return -1
         if self._rows == len(self.q):
-            grow = min(len(self.q) * 2, self.max_entries)
-            self.q = np.concatenate([self.q, np.full((grow - len(self.q), self.n_actions),
-                                                     self.init)])
-            self.n = np.concatenate([self.n, np.zeros((grow - len(self.n), self.n_actions),
-                                                      dtype=np.int64)])
+            # grow by half: amortised O(1) per row, with less slack than doubling
+            grow = min(max(len(self.q) * 3 // 2, 1024), self.max_entries)
+            extra = grow - len(self.q)
+            self.q = np.concatenate([self.q, np.full((extra, self.n_actions), self.init,
+                                                     dtype=self.q.dtype)])
+            self.n = np.concatenate([self.n, np.zeros((extra, self.n_actions),
+                                                      dtype=self.n.dtype)])
         r = self._rows
         self._index[key] = r
         self._rows += 1
