@@ -112,14 +112,14 @@ def test_paper_suite_table_1():
     suite = load_suite("paper")
     exp = suite.experiments["pong"]
     assert exp["domain"] == "pong"
-    # Table 1's four rows come first; the other selectors of the card follow, all with mc.
-    assert [m["label"] for m in exp["methods"]][:4] == [
-        "AfD C4.5-greedy", "RL alone (Sarsa)", "Direct LfD", "Teacher"]
-    assert [(m["selector"], m["solver"]) for m in exp["methods"]][:4] == [
-        ("c45-greedy", "mc"), ("all", "sarsa-lambda"), ("all", "direct-lfd"),
-        ("all", "teacher")]
-    rest = {(m["selector"], m["solver"]) for m in exp["methods"][4:]}
-    assert rest == {(s, "mc") for s in ("cfs-voting", "l1", "mutual-info", "mrmr", "mlxtend-sfs")}
+    # Table 1's four rows, then the other trees and selectors of the card (all AfD with mc).
+    methods = {m["label"]: (m["selector"], m["solver"]) for m in exp["methods"]}
+    assert {k: methods[k] for k in ("AfD C4.5-greedy", "RL alone (Sarsa)", "Direct LfD",
+                                    "Teacher")} == {
+        "AfD C4.5-greedy": ("c45-greedy", "mc"), "RL alone (Sarsa)": ("all", "sarsa-lambda"),
+        "Direct LfD": ("all", "direct-lfd"), "Teacher": ("all", "teacher")}
+    afd = {sel for sel, sol in methods.values() if sol == "mc"}
+    assert afd == {"c45-greedy", "cfs-voting", "l1", "mutual-info", "mrmr", "mlxtend-sfs"}
     full = expand(suite, "full", {"domain": "pong"})
     assert len({s.seed for s in full}) == 10
     assert {s.demos for s in full} == {"all"} and {s.demo_episodes for s in full} == {23}

@@ -4,10 +4,14 @@ The paper's direct learning-from-demonstration baseline (Sec. 4): a classifier f
 state features to the teacher's action, used directly as the policy.  It learns nothing from
 reward, so its result has no training episodes and a single curve point.
 
-``tree="cart"`` is scikit-learn's ``DecisionTreeClassifier(criterion="entropy")`` -- CART grown
-with the entropy criterion, not Quinlan's C4.5; ``tree="c45"`` uses
-``afd_bench.c45_tree.C45Classifier``.  A scikit-learn tree is played by walking its
-``tree_`` arrays (plain Python lists): about 10 us per observation of 306 features, against
+``tree="c45"`` (the default, as in the paper, which used C4.5 for direct LfD) is
+``afd_bench.c45_tree.C45Classifier``: gain-ratio splits, one branch per nominal value and
+pessimistic pruning with WEKA J48's defaults.  ``tree="cart"`` is scikit-learn's
+``DecisionTreeClassifier(criterion="entropy")`` -- CART grown with the entropy criterion,
+unpruned.  On Pong the pruned C4.5 imitates the teacher far worse than the unpruned CART tree
+(one seed: 20 against 41; the paper's figure is 15.7); the paper suite reports both.
+
+A scikit-learn tree is played by walking its ``tree_`` arrays (plain Python lists): about 10 us per observation of 306 features, against
 about 380 us for ``predict`` on a one-row array.  The policy size is the number of leaves
 (each stores one action).
 """
@@ -57,21 +61,26 @@ class TreePolicy(Policy):
 
 
 class PredictPolicy(Policy):
-    """Plays any fitted classifier through ``predict`` (for trees without ``tree_`` arrays)."""
+    """Plays any fitted classifier: ``predict_one`` where it has one (C4.5), else ``predict``."""
 
     def __init__(self, model: Any, columns: np.ndarray):
         self.model, self.columns = model, np.asarray(columns, dtype=np.int64)
+        self._one = getattr(model, "predict_one", None)
 
     def act(self, obs: np.ndarray) -> int:
-        return int(self.model.predict(np.asarray(obs)[self.columns][None, :])[0])
+        row = np.asarray(obs)[self.columns]
+        if self._one is not None:
+            return int(self._one(row))
+        return int(self.model.predict(row[None, :])[0])
 
 
 class DirectLfD(Solver):
     """Direct LfD: an entropy decision tree on all features of the demonstrations.
 
     Args:
-        tree: ``"cart"`` (scikit-learn's entropy tree) or ``"c45"``.
-        min_samples_leaf: Fewest demonstration samples in a leaf.
+        tree: ``"c45"`` (default; see the module docstring) or ``"cart"``.
+        min_samples_leaf: Fewest demonstration samples in a leaf (None: the tree's own
+            default, 2 for C4.5 as its ``-m 2``, 1 for CART).
         max_depth: Depth limit (None: unlimited).
         random_state: Seed of the tree (scikit-learn breaks ties between equally good splits
             at random); None draws one from the task's seed.
@@ -81,7 +90,7 @@ class DirectLfD(Solver):
     uses_features = False
     needs_demos = True
 
-    def __init__(self, *, tree: str = "cart", min_samples_leaf: int = 1,
+    def __init__(self, *, tree: str = "c45", min_samples_leaf: int | None = None,
                  max_depth: int | None = None, random_state: int | None = None):
         self.tree = tree
         self.min_samples_leaf = min_samples_leaf
@@ -89,8 +98,9 @@ class DirectLfD(Solver):
         self.random_state = random_state
 
     def _model(self, seed: int) -> Any:
-        params = {"min_samples_leaf": self.min_samples_leaf, "max_depth": self.max_depth,
-                  "random_state": seed}
+        params: dict[str, Any] = {"max_depth": self.max_depth, "random_state": seed}
+        if self.min_samples_leaf is not None:
+            params["min_samples_leaf"] = self.min_samples_leaf
         if self.tree == "cart":
             return DecisionTreeClassifier(criterion="entropy", **params)
         if self.tree == "c45":
@@ -123,7 +133,7 @@ class DirectLfD(Solver):
             size = policy.n_leaves  # type: ignore[attr-defined]
         else:
             policy = PredictPolicy(model, columns)
-            size = int(getattr(model, "n_leaves_", 0) or 0)
+            size = int(model.get_n_leaves()) if hasattr(model, "get_n_leaves") else 0
         fit_seconds = time.perf_counter() - start
         env = task.domain_factory()
         ev = evaluate(env, policy, task.eval_seeds)
