@@ -11,9 +11,10 @@ pessimistic pruning with WEKA J48's defaults.  ``tree="cart"`` is scikit-learn's
 unpruned.  On Pong the pruned C4.5 imitates the teacher far worse than the unpruned CART tree
 (one seed: 20 against 41; the paper's figure is 15.7); the paper suite reports both.
 
-A scikit-learn tree is played by walking its ``tree_`` arrays (plain Python lists): about 10 us per observation of 306 features, against
-about 380 us for ``predict`` on a one-row array.  The policy size is the number of leaves
-(each stores one action).
+A scikit-learn tree is played by walking its ``tree_`` arrays (plain Python lists): about
+10 us per observation of 306 features, against about 380 us for ``predict`` on a one-row
+array; a C4.5 tree through its ``predict_one``.  The policy size is the number of leaves (each
+stores one action).
 """
 
 from __future__ import annotations
