@@ -5,7 +5,9 @@ coefficients (for any action) is non-zero.  The regularisation strength is chose
 automatically along a path of ``n_cs`` values of C, from ``l1_min_c`` (every coefficient
 zero) up by ``c_range`` decades: each C is scored by grouped cross-validation, and the chosen
 C is the one with the fewest kept features whose relative accuracy (gain over the majority
-classifier) is within ``tol`` of the best C's.  Nothing is tuned per domain.
+classifier) is within ``tol`` of the best C's.  The path stops early once the best gain has
+not grown by more than ``tol`` over ``patience`` successive values of C (weaker penalties then
+only add features).  Nothing is tuned per domain.
 """
 
 from __future__ import annotations
@@ -29,17 +31,29 @@ class L1Selector(DemoSelector):
     name = "l1"
 
     def __init__(self, *, tol: float = 0.02, cv: int = 5, n_cs: int = 8, c_range: float = 3.0,
-                 max_iter: int = 300, random_state: int | None = None):
+                 max_iter: int = 300, patience: int = 2, random_state: int | None = None):
         self.tol = tol
         self.cv = cv
         self.n_cs = n_cs
         self.c_range = c_range
         self.max_iter = max_iter
+        self.patience = patience
         self.random_state = random_state
 
     def _model(self, C: float) -> LogisticRegression:
         return LogisticRegression(C=C, l1_ratio=1.0, solver="saga", max_iter=self.max_iter,
                                   tol=1e-3, random_state=self.random_state, warm_start=True)
+
+    def _plateaued(self, path: list[dict], base: float) -> bool:
+        """Whether the best gain has not grown beyond ``tol`` over the last ``patience`` C's.
+
+        Weaker penalties only add features once accuracy stops rising.
+        """
+        if len(path) <= self.patience:
+            return False
+        gains = [e["accuracy"] - base for e in path]
+        earlier = max(gains[: -self.patience])
+        return earlier > 0 and max(gains) <= earlier * (1.0 + self.tol)
 
     @staticmethod
     def _kept(coef: np.ndarray, owner: np.ndarray, p: int) -> np.ndarray:
@@ -64,7 +78,9 @@ class L1Selector(DemoSelector):
         path = []
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
+            # warm starts along the path: each C starts from the previous C's solution
             fold_models = [self._model(cs[0]) for _ in folds]
+            full = self._model(cs[0])
             for C in cs:
                 hits = 0
                 for (train, test), model in zip(folds, fold_models, strict=True):
@@ -72,12 +88,14 @@ class L1Selector(DemoSelector):
                     model.fit(Z[train], y[train])
                     hits += int(np.count_nonzero(model.predict(Z[test]) == y[test]))
                 acc = hits / len(y)
-                full = self._model(C)
+                full.set_params(C=C)
                 full.fit(Z, y)
                 kept = self._kept(full.coef_, owner, p)
                 path.append({"C": float(C), "accuracy": acc, "n_kept": int(kept.sum()),
                              "kept": np.flatnonzero(kept).tolist(),
                              "n_iter": int(np.max(full.n_iter_))})
+                if self._plateaued(path, base):
+                    break
         best_gain = max(e["accuracy"] for e in path) - base
         ok = [e for e in path if within(e["accuracy"] - base, best_gain, self.tol)
               and e["n_kept"] > 0]
