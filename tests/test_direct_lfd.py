@@ -68,10 +68,9 @@ def test_parameters_reach_the_tree():
     shallow = DirectLfD(max_depth=1, min_samples_leaf=5).learn(corridor_task(features=None))
     assert shallow.policy_size <= 2
     assert DirectLfD(max_depth=1).get_params() == {
-        "tree": "c45", "min_samples_leaf": None, "max_depth": 1, "random_state": None}
-    cart = DirectLfD(tree="cart", max_depth=1, min_samples_leaf=5).learn(
-        corridor_task(features=None))
-    assert cart.policy_size <= 2 and cart.info["tree"] == "cart"
+        "tree": "cart", "min_samples_leaf": None, "max_depth": 1, "random_state": None}
+    c45 = DirectLfD(tree="c45", max_depth=1).learn(corridor_task(features=None))
+    assert c45.policy_size <= 5 and c45.info["tree"] == "c45"
 
 
 def test_needs_demonstrations():

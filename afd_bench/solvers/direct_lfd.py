@@ -4,12 +4,15 @@ The paper's direct learning-from-demonstration baseline (Sec. 4): a classifier f
 state features to the teacher's action, used directly as the policy.  It learns nothing from
 reward, so its result has no training episodes and a single curve point.
 
-``tree="c45"`` (the default, as in the paper, which used C4.5 for direct LfD) is
+``tree="cart"`` (the default) is scikit-learn's ``DecisionTreeClassifier(criterion="entropy")``
+-- CART grown with the entropy criterion, unpruned, not Quinlan's C4.5.  ``tree="c45"`` is
 ``afd_bench.c45_tree.C45Classifier``: gain-ratio splits, one branch per nominal value and
-pessimistic pruning with WEKA J48's defaults.  ``tree="cart"`` is scikit-learn's
-``DecisionTreeClassifier(criterion="entropy")`` -- CART grown with the entropy criterion,
-unpruned.  On Pong the pruned C4.5 imitates the teacher far worse than the unpruned CART tree
-(one seed: 20 against 41; the paper's figure is 15.7); the paper suite reports both.
+pessimistic pruning with WEKA J48's defaults, which is what the paper names.  CART is the
+default because J48's pruning collapses the policy on our synthetic teachers' data: about half
+of Frogger's samples are ``stay`` (teachers waiting for a gap), and the pruned tree presses
+``stay`` almost everywhere, so every game times out (0% success against CART's ~42%, the
+paper's 43.9%); on Pong it scores ~20 against CART's ~35-41 (the paper: 15.7).  The paper suite
+reports both trees.
 
 A scikit-learn tree is played by walking its ``tree_`` arrays (plain Python lists): about
 10 us per observation of 306 features, against about 380 us for ``predict`` on a one-row
@@ -79,7 +82,7 @@ class DirectLfD(Solver):
     """Direct LfD: an entropy decision tree on all features of the demonstrations.
 
     Args:
-        tree: ``"c45"`` (default; see the module docstring) or ``"cart"``.
+        tree: ``"cart"`` (default; see the module docstring) or ``"c45"``.
         min_samples_leaf: Fewest demonstration samples in a leaf (None: the tree's own
             default, 2 for C4.5 as its ``-m 2``, 1 for CART).
         max_depth: Depth limit (None: unlimited).
@@ -91,7 +94,7 @@ class DirectLfD(Solver):
     uses_features = False
     needs_demos = True
 
-    def __init__(self, *, tree: str = "c45", min_samples_leaf: int | None = None,
+    def __init__(self, *, tree: str = "cart", min_samples_leaf: int | None = None,
                  max_depth: int | None = None, random_state: int | None = None):
         self.tree = tree
         self.min_samples_leaf = min_samples_leaf

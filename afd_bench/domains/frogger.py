@@ -1,0 +1,371 @@
+"""Frogger: lead the frog from the bottom row to a goal cell at the top (the paper's Sec. 4.1).
+
+The screen is a grid of 8 rows x 9 columns (rows numbered from the top)::
+
+    row 0  ~G~~G~~G~   goal row: goal cells (G) in columns 1, 4, 7, water (~) between
+    row 1  ~S~~S~~S~   river: stepping stones (S) lined up under the goals, water between
+    row 2  .........   river bank (safe)
+    row 3  =========   road lanes: each lane has 2 cars, both moving one cell per step in the
+    row 4  =========   lane's direction (left or right) and wrapping around at the screen edge
+    row 5  .........   median strip (safe)
+    row 6  =========   (car positions and lane directions are drawn for every game from
+                       ``self.np_random``)
+    row 7  .........   start bank: the frog starts in a random column of this row
+
+Actions ``stay, up, down, left, right`` (``idle_action`` = stay; a move off the screen leaves
+the frog where it is).  Each step the frog moves first, then every car advances.  The frog dies
+when it moves into a car's cell, when a car moves into the frog's cell, or when it steps into
+water; it wins on reaching a goal cell.  Rewards: +100 at the goal, -100 on death, -1 for any
+other step; ``gamma = 1``.  The game is cut (``truncated``, not terminated) after
+``max_steps`` steps.  ``info["success"]`` is set at the end of every episode.
+
+State features are the contents of every cell of the screen *relative to the frog*, named as
+in the paper: ``3u2l`` is three rows up and two columns left, ``X1r`` the cell just right of
+the frog, ``1uX`` the cell just above, ``2d1r`` two rows down one right.  Values (see
+``value_labels``): ``empty`` (outside the screen), ``good`` (a safe cell: bank, empty road,
+stone or goal), ``water``, ``carR``, ``carL`` (a car moving right / left).  The window spans
+every offset at which another screen cell can lie, rows -7..+7 by columns -8..+8: 15 x 17 =
+255 cells.  The frog's own cell is *not* a feature: it always reads ``good`` while the game
+runs (the frog is never on water or under a car in a live state), so it carries no
+information.  That leaves **254 features**, (2R-1)(2C-1)-1 for R=8, C=9.  The paper counted
+306 = 17 x 18, a window larger than the offsets an 8 x 9 screen can reach; cells beyond
+ours would always read ``empty``, so we leave them out.
+
+The five ground-truth ``key_features`` are the cells at both sides of the frog and the three
+closest cells of the row above (``X1l, X1r, 1u1l, 1uX, 1u1r``).  ``key_cell_action`` is a
+scripted policy that reads only those five cells; it won all of 10,000 games (98.7% from
+exploring starts, which may put the frog beside a car), and Monte Carlo control on the five
+cells reaches >99% -- so the abstraction the selectors should find is good enough to learn
+from.  Two design choices make that possible: every lane borders a bank (the median strip),
+so a frog about to be hit can always step back; and the stones line up under the goals every
+third column, so from any column one of the three cells above is a stone.
+
+Implementation: every lane moves one cell per step on a 9-cell ring, so the whole screen
+repeats every 9 steps.  ``reset`` paints the 9 phases once into a board padded with
+``empty`` by 7 rows and 8 columns on each side; an observation is then one numpy
+fancy-index of that board with a precomputed map from frog position to the 254 cells.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from afd_bench.domains.base import Domain, Teacher
+from afd_bench.hookspecs import hookimpl
+
+ROWS, COLS = 8, 9
+EMPTY, GOOD, WATER, CAR_R, CAR_L = range(5)
+VALUE_LABELS = ("empty", "good", "water", "carR", "carL")
+ACTIONS = ("stay", "up", "down", "left", "right")
+STAY, UP, DOWN, LEFT, RIGHT = range(5)
+MOVES = ((0, 0), (-1, 0), (1, 0), (0, -1), (0, 1))
+
+GOAL_ROW, RIVER_ROW, BANK_ROW, MEDIAN_ROW, START_ROW = 0, 1, 2, 5, 7
+ROAD_ROWS = (3, 4, 6)
+STONE_COLS = (1, 4, 7)
+PERIOD = COLS  # every lane is a ring of COLS cells, so the screen repeats every COLS steps
+
+
+def _static_board() -> np.ndarray:
+    board = np.full((ROWS, COLS), GOOD, dtype=np.int64)
+    for row in (GOAL_ROW, RIVER_ROW):
+        board[row, :] = WATER
+        board[row, list(STONE_COLS)] = GOOD
+    return board
+
+
+STATIC = _static_board()
+GOALS = frozenset((GOAL_ROW, c) for c in STONE_COLS)
+
+
+def offset_name(dr: int, dc: int) -> str:
+    """The paper's name of the cell ``dr`` rows down (negative: up), ``dc`` columns right."""
+    rows = "X" if dr == 0 else f"{abs(dr)}{'u' if dr < 0 else 'd'}"
+    cols = "X" if dc == 0 else f"{abs(dc)}{'l' if dc < 0 else 'r'}"
+    return rows + cols
+
+
+OFFSETS: tuple[tuple[int, int], ...] = tuple(
+    (dr, dc) for dr in range(-(ROWS - 1), ROWS) for dc in range(-(COLS - 1), COLS)
+    if (dr, dc) != (0, 0))
+FEATURE_NAMES: tuple[str, ...] = tuple(offset_name(dr, dc) for dr, dc in OFFSETS)
+#: observation index of the cell at (rows down, columns right) of the frog
+INDEX: dict[tuple[int, int], int] = {off: i for i, off in enumerate(OFFSETS)}
+KEY_FEATURES = ("X1l", "X1r", "1u1l", "1uX", "1u1r")
+
+_PAD_R, _PAD_C = ROWS - 1, COLS - 1
+_PW = COLS + 2 * _PAD_C
+
+
+def _index_map() -> np.ndarray:
+    """``map[r, c]``: flat indices into the padded board of the 254 cells around (r, c)."""
+    out = np.empty((ROWS, COLS, len(OFFSETS)), dtype=np.intp)
+    drs = np.array([o[0] for o in OFFSETS])
+    dcs = np.array([o[1] for o in OFFSETS])
+    for r in range(ROWS):
+        for c in range(COLS):
+            out[r, c] = (r + _PAD_R + drs) * _PW + (c + _PAD_C + dcs)
+    return out
+
+
+_OBS_INDEX = _index_map()
+_UP_CELLS = np.array([INDEX[(-k, 0)] for k in range(1, ROWS)])
+_LEFT_CELLS = np.array([INDEX[(0, -k)] for k in range(1, COLS)])
+
+
+def _screen_map() -> np.ndarray:
+    """``map[r, c]``: for each screen cell, its index in the frog's observation (frog: 254)."""
+    out = np.empty((ROWS, COLS, ROWS * COLS), dtype=np.intp)
+    for r in range(ROWS):
+        for c in range(COLS):
+            out[r, c] = [INDEX.get((rr - r, cc - c), len(OFFSETS))
+                         for rr in range(ROWS) for cc in range(COLS)]
+    return out
+
+
+_SCREEN_INDEX = _screen_map()
+
+
+def observe(screen: np.ndarray, frog: tuple[int, int]) -> np.ndarray:
+    """The observation of a frog at ``frog`` (row, column) on ``screen`` (ROWS x COLS codes)."""
+    padded = np.full((ROWS + 2 * _PAD_R, _PW), EMPTY, dtype=np.int64)
+    padded[_PAD_R:_PAD_R + ROWS, _PAD_C:_PAD_C + COLS] = screen
+    return padded.ravel()[_OBS_INDEX[frog[0], frog[1]]]
+
+
+def locate(obs: np.ndarray) -> tuple[int, int]:
+    """The frog's (row, column), read from how many cells above and left are on the screen."""
+    return (int(np.count_nonzero(obs[_UP_CELLS] != EMPTY)),
+            int(np.count_nonzero(obs[_LEFT_CELLS] != EMPTY)))
+
+
+def screen_of(obs: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+    """Rebuild the whole screen and the frog's position from an observation.
+
+    The window spans every offset, so an observation holds the whole screen; the frog's own
+    cell (not a feature) is ``good`` in any live state.
+    """
+    frog = locate(obs)
+    ext = np.append(obs, GOOD)
+    return ext[_SCREEN_INDEX[frog[0], frog[1]]].reshape(ROWS, COLS), frog
+_PHASE_CELLS = ROWS * COLS
+_PADDED_STATIC = np.full((PERIOD, ROWS + 2 * _PAD_R, _PW), EMPTY, dtype=np.int64)
+_PADDED_STATIC[:, _PAD_R:_PAD_R + ROWS, _PAD_C:_PAD_C + COLS] = STATIC
+_ROAD_PADDED_ROWS = np.array(ROAD_ROWS) + _PAD_R
+#: _SOURCE[rightward][p, c]: the phase-0 column whose car is in column c at phase p
+_SOURCE = np.stack([(np.arange(COLS)[None, :] - step * np.arange(PERIOD)[:, None]) % COLS
+                    for step in (-1, 1)])
+_KEY_INDEX = tuple(FEATURE_NAMES.index(n) for n in KEY_FEATURES)
+
+
+class Frogger(Domain):
+    """The paper's Frogger game on an 8 x 9 grid (see the module docstring for the rules).
+
+    Args:
+        max_steps: the step cap after which a game is truncated (counts as a failure).
+        cars_per_lane: the smallest and largest number of cars in a lane (drawn per lane,
+            per game).  With the default (2, 2) the key-cell policy wins every game; denser
+            traffic makes it loop (time out) in some: (1, 3) 97.8%, (2, 3) 95%, (3, 3) 87%.
+        render_mode: ``"ansi"`` renders the screen as text; ``None`` renders nothing.
+    """
+
+    name = "frogger"
+    metric = "success_rate"
+    max_return = None
+    metadata = {"render_modes": ["ansi"], "render_fps": 7}
+    feature_names = FEATURE_NAMES
+    cardinalities = (len(VALUE_LABELS),) * len(FEATURE_NAMES)
+    action_names = ACTIONS
+    value_labels = {n: VALUE_LABELS for n in FEATURE_NAMES}
+    key_features = KEY_FEATURES
+    idle_action = STAY
+    gamma = 1.0
+    #: games each teacher plays in a 10-minute session: ``None`` lets every teacher play its
+    #: own count (``Teacher.params["episodes"]``), since fast players fit more games in.
+    default_demo_episodes: int | None = None
+
+    def __init__(self, max_steps: int = 200, cars_per_lane: tuple[int, int] = (2, 2),
+                 render_mode: str | None = None):
+        lo, hi = (int(x) for x in cars_per_lane)
+        if not 0 <= lo <= hi <= COLS:
+            raise ValueError(f"cars_per_lane must be (lo, hi) with 0 <= lo <= hi <= {COLS}, "
+                             f"got {cars_per_lane!r}")
+        if int(max_steps) < 1:
+            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+        if render_mode not in (None, "ansi"):
+            raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
+        self.max_steps = int(max_steps)
+        self.cars_per_lane = (lo, hi)
+        self.render_mode = render_mode
+        self._init_spaces()
+        self._boards = _PADDED_STATIC.reshape(PERIOD, -1)
+        self._screens = _PADDED_STATIC[:, _PAD_R:_PAD_R + ROWS, _PAD_C:_PAD_C + COLS]
+        self._cells: list[int] = self._screens.ravel().tolist()
+        self.frog = (START_ROW, 0)
+        self._t = 0
+        self._done = True
+
+    def params(self) -> dict[str, Any]:
+        return {"max_steps": self.max_steps, "cars_per_lane": list(self.cars_per_lane)}
+
+    # -- the game --------------------------------------------------------------------------
+    def _new_traffic(self) -> None:
+        """Draw each lane's cars and direction."""
+        rng = self.np_random
+        lo, hi = self.cars_per_lane
+        n_lanes = len(ROAD_ROWS)
+        counts = rng.integers(lo, hi + 1, size=n_lanes)
+        rightward = rng.random(n_lanes) < 0.5
+        order = rng.random((n_lanes, COLS)).argsort(axis=1)  # random distinct columns
+        occupied = np.zeros((n_lanes, COLS), dtype=bool)
+        np.put_along_axis(occupied, order, np.arange(COLS) < counts[:, None], axis=1)
+        self._paint(occupied, rightward)
+
+    def _given_traffic(self, traffic: dict[int, tuple[str, Any]]) -> None:
+        """Traffic from ``{road_row: ("L" or "R", columns of its cars)}``; other lanes empty."""
+        occupied = np.zeros((len(ROAD_ROWS), COLS), dtype=bool)
+        rightward = np.zeros(len(ROAD_ROWS), dtype=bool)
+        for row, (direction, cols) in traffic.items():
+            if row not in ROAD_ROWS or direction not in ("L", "R"):
+                raise ValueError(f"traffic must map road rows {ROAD_ROWS} to ('L' or 'R', "
+                                 f"columns), got {row!r}: {(direction, cols)!r}")
+            lane = ROAD_ROWS.index(row)
+            occupied[lane, list(cols)] = True
+            rightward[lane] = direction == "R"
+        self._paint(occupied, rightward)
+
+    def _paint(self, occupied: np.ndarray, rightward: np.ndarray) -> None:
+        """Paint all 9 phases of the padded screen from the lanes' cars at step 0."""
+        n_lanes = len(ROAD_ROWS)
+        # lane l at phase p shows its phase-0 cell (c - step * p) mod COLS
+        lanes = occupied[np.arange(n_lanes)[:, None, None], _SOURCE[rightward.astype(int)]]
+        codes = np.where(lanes, np.where(rightward, CAR_R, CAR_L)[:, None, None], GOOD)
+        padded = _PADDED_STATIC.copy()
+        padded[:, _ROAD_PADDED_ROWS, _PAD_C:_PAD_C + COLS] = codes.transpose(1, 0, 2)
+        self._boards = padded.reshape(PERIOD, -1)
+        self._screens = padded[:, _PAD_R:_PAD_R + ROWS, _PAD_C:_PAD_C + COLS]
+        self._cells = self._screens.ravel().tolist()  # fast scalar look-ups in step()
+
+    def screen(self) -> np.ndarray:
+        """The current screen (ROWS x COLS value codes), without the frog."""
+        return self._screens[self._t % PERIOD].copy()
+
+    def _obs(self) -> np.ndarray:
+        r, c = self.frog
+        return self._boards[self._t % PERIOD][_OBS_INDEX[r, c]]
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start a game: new traffic; the frog in a random column of the bottom row.
+
+        Options:
+            exploring_start: start the frog on a random valid cell anywhere on the screen
+                (any safe cell not under a car, goals excluded), for Monte Carlo control with
+                exploring starts.
+            traffic: set the cars instead of drawing them, ``{road_row: ("L" or "R",
+                columns)}`` (lanes not given are empty) -- for tests and worked examples.
+            frog: start the frog at this (row, column) instead.
+        """
+        super().reset(seed=seed)
+        options = options or {}
+        if options.get("traffic") is not None:
+            self._given_traffic(options["traffic"])
+        else:
+            self._new_traffic()
+        self._t = 0
+        self._done = False
+        if options.get("frog") is not None:
+            r, c = (int(x) for x in options["frog"])
+            if not (0 <= r < ROWS and 0 <= c < COLS) or self._screens[0, r, c] != GOOD or (
+                    r == GOAL_ROW):
+                raise ValueError(f"frog must start on a safe cell below the goals, got {(r, c)}")
+            self.frog = (r, c)
+        elif options.get("exploring_start"):
+            free = np.argwhere(self._screens[0] == GOOD)
+            free = free[free[:, 0] != GOAL_ROW]
+            r, c = free[int(self.np_random.integers(len(free)))]
+            self.frog = (int(r), int(c))
+        else:
+            self.frog = (START_ROW, int(self.np_random.integers(COLS)))
+        return self._obs(), {}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._done:
+            raise RuntimeError("step() called on a finished game; call reset() first")
+        a = int(action)
+        if not 0 <= a < len(MOVES):
+            raise ValueError(f"action must be one of 0..{len(MOVES) - 1}, got {action!r}")
+        r, c = self.frog
+        dr, dc = MOVES[a]
+        nr, nc = r + dr, c + dc
+        if not (0 <= nr < ROWS and 0 <= nc < COLS):
+            nr, nc = r, c
+        t = self._t
+        cell = ((t % PERIOD) * ROWS + nr) * COLS + nc
+        now = self._cells[cell]
+        after = self._cells[cell + _PHASE_CELLS if t % PERIOD < PERIOD - 1 else nr * COLS + nc]
+        self.frog = (nr, nc)
+        self._t = t + 1
+        outcome = None
+        if now == WATER:
+            outcome = "water"
+        elif now >= CAR_R or after >= CAR_R:  # moved into a car / a car moved into the frog
+            outcome = "car"
+        elif nr == GOAL_ROW:
+            outcome = "goal"
+        if outcome is None:
+            truncated = self._t >= self.max_steps
+            self._done = truncated
+            info = {"success": False, "outcome": "timeout"} if truncated else {}
+            return self._obs(), -1.0, False, truncated, info
+        self._done = True
+        win = outcome == "goal"
+        return (self._obs(), 100.0 if win else -100.0, True, False,
+                {"success": win, "outcome": outcome})
+
+    def render(self) -> str | None:
+        """The screen as text (``F`` frog, ``>``/``<`` cars, ``~`` water, ``.`` safe)."""
+        if self.render_mode != "ansi":
+            return None
+        chars = {GOOD: ".", WATER: "~", CAR_R: ">", CAR_L: "<"}
+        grid = [[chars[int(v)] for v in row] for row in self._screens[self._t % PERIOD]]
+        r, c = self.frog
+        grid[r][c] = "F"
+        return "\n".join("".join(row) for row in grid) + "\n"
+
+    def teachers(self) -> list[Teacher]:
+        """The fourteen synthetic non-expert teachers (``frogger_teachers``)."""
+        from afd_bench.domains.frogger_teachers import teachers
+
+        return [*teachers()]
+
+
+def key_cell_action(obs: np.ndarray) -> int:
+    """A scripted policy that reads only the five key cells.
+
+    Below the river, move under the stone among the three cells above.  Go up when the cell
+    above is safe and no car can move into it -- but not from an edge column, where a car
+    wrapping around the screen would enter unseen (off-screen cells read ``empty``).  When a
+    car is about to enter the frog's cell, step back down (every lane borders a bank, and
+    the policy only enters a lane from below or from the lane below, so the cell it left is
+    clear).  At an edge, step inward.  Otherwise wait.
+    """
+    left, right, up_l, up, up_r = (int(obs[i]) for i in _KEY_INDEX)
+    if up == WATER:
+        return LEFT if up_l == GOOD else RIGHT
+    if up == GOOD and up_l not in (CAR_R, EMPTY) and up_r not in (CAR_L, EMPTY):
+        return UP
+    if right == CAR_L or left == CAR_R:
+        return DOWN
+    if left == EMPTY and right == GOOD:
+        return RIGHT
+    if right == EMPTY and left == GOOD:
+        return LEFT
+    return STAY
+
+
+@hookimpl
+def afd_register_domains(registry):
+    registry.add(Frogger)

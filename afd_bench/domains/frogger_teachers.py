@@ -1,0 +1,362 @@
+"""Fourteen synthetic non-expert Frogger teachers, standing in for the paper's 14 subjects.
+
+The paper's teachers were people playing at 7 steps per second for 10 minutes each; they won
+31-55% of their games.  These teachers are *synthetic*: scripted players with the traits that
+the paper names in its Section 5 and that anyone playing at that speed shows.  Each teacher is
+a ``FroggerTeacher`` whose ``params`` are the fields of ``HumanModel``:
+
+Reaction latency (``lag``, ``anticipate``, ``trust``)
+    Every decision answers the screen of 0, 1 or 2 steps ago, drawn per decision with these
+    probabilities (a reaction time of ~0.25 s is ~1.75 steps at 7 steps/s).  Most players
+    know where their own key presses have put the frog and only see the traffic late
+    (``trust``); a player with ``trust=False`` waits after each move until the screen it is
+    looking at shows where the frog went.  A player who has learnt its delay anticipates: it
+    moves the cars of the stale screen ``anticipate`` steps ahead in its head; when the actual
+    lag differs, it acts on a screen one step too old or one step too new -- both kill.
+    With probability ``eager`` a move is followed at once by the same key (a double press).
+Hesitation (``hesitate``, ``pause``, ``freeze``, ``situational``)
+    The player stops to think or takes a small break: a run of idle ``stay`` samples of mean
+    length ``pause``.  A ``situational`` player hesitates on a bank just before stepping onto
+    the road (``hesitate`` per decision to go up); otherwise it pauses at random on a bank.
+    On the road it sometimes freezes (``freeze``).
+Lapses (``lapse``, ``slip``)
+    An impatient ``up`` that ignores the traffic (``lapse``) and a mis-pressed random key
+    (``slip``).
+Aimless wandering (``wander``, ``walk``)
+    On a bank the player walks sideways for no reason (mean ``walk`` steps): a
+    ``situational`` player fidgets like this while waiting for a gap, others at any time.
+Strategy
+    ``look``: how many cells to each side of the cell above the player checks before going up
+    (1 = the three key cells); ``watch``: how far along its own lane it watches for a car
+    about to hit it; ``dodge``: what it does then (``down`` steps back, ``run`` runs ahead of
+    the car, ``dash`` goes up if the cell above holds no car); ``align``: where it lines up
+    under a stepping stone (``bank``: at the river bank, from the cells just above;
+    ``start``: already in the start row, looking six rows up); ``edge_aware``: steps away
+    from the screen edges, where wrapped cars arrive unseen.  Different teachers follow
+    different but valid strategies, so the pooled demonstrations are not one policy.
+Session (``episodes``)
+    How many games the teacher plays in its 10-minute session (4-7 minutes of play at 7
+    steps per second; fast, reckless players fit more games in).
+    ``Frogger.default_demo_episodes`` is ``None``, so recorded demo sets use these counts.
+
+The decisions read mostly the five key cells (of the seen screen), plus a few cells further
+along the rows where a teacher looks further or watches its lane; the row the frog is on
+(which a person simply sees) decides where wandering and lining up happen.
+
+Calibration (measured; ``t01`` is the careful best player):
+
+- success over 2,000 games each: t01 49%, the others 33-40% (the paper: 31-55%);
+- demo sets after ``successful()`` and ``drop_idle`` (mean of 8 seeds): all teachers 455
+  demonstrations and 15,200 samples (the paper: 464 and 17,221; per teacher sd 11 and 265,
+  the paper 9.3 and 274); the best (measured) teacher -- t01 in 7 of 8 seeds -- 25.5
+  demonstrations and 1,307 samples (the paper: 24 and 1,252);
+- direct LfD (an entropy decision tree on all 254 features) wins 41% of games trained on all
+  teachers and 17% on the best one (the paper: 43.9% and 17.1%): hesitation, fidgeting and
+  reaction latency make the demonstrated mapping inconsistent;
+- ``cfs-voting`` on all teachers and ``cfs`` on t01 choose the five key cells (4-15 features
+  in all); Monte Carlo control on the key cells wins >99% of games.
+
+``drop_idle`` removes almost nothing here: the traffic moves every step, so no two samples
+share a screen.  The idle samples of a pause stay in the demonstrations, as the screen did
+change while the player thought.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from afd_bench.domains.base import Domain, Teacher, TeacherAgent
+from afd_bench.domains.frogger import (
+    BANK_ROW,
+    CAR_L,
+    CAR_R,
+    COLS,
+    DOWN,
+    EMPTY,
+    GOOD,
+    INDEX,
+    LEFT,
+    MEDIAN_ROW,
+    RIGHT,
+    RIVER_ROW,
+    ROAD_ROWS,
+    START_ROW,
+    STAY,
+    UP,
+    WATER,
+    locate,
+    observe,
+    screen_of,
+)
+
+DODGES = ("down", "run", "dash")
+ALIGNS = ("bank", "start")
+_BANKS = (START_ROW, MEDIAN_ROW, BANK_ROW)
+_STONE_VIEW = START_ROW - RIVER_ROW  # rows between the start bank and the stones
+
+
+@dataclass(frozen=True)
+class HumanModel:
+    """The parameters of one synthetic teacher (see the module docstring)."""
+
+    lag: tuple[float, float, float] = (0.2, 0.5, 0.3)
+    anticipate: int = 0
+    look: int = 1
+    watch: int = 1
+    dodge: str = "down"
+    align: str = "bank"
+    edge_aware: bool = True
+    trust: bool = True
+    situational: bool = False
+    hesitate: float = 0.05
+    freeze: float = 0.01
+    pause: float = 3.0
+    wander: float = 0.05
+    walk: float = 2.0
+    lapse: float = 0.01
+    slip: float = 0.01
+    eager: float = 0.0
+    episodes: int = 80
+
+    def __post_init__(self) -> None:
+        lag = tuple(float(p) for p in self.lag)
+        if len(lag) != 3 or min(lag) < 0 or abs(sum(lag) - 1.0) > 1e-6:
+            raise ValueError(f"lag must be three probabilities summing to 1, got {self.lag!r}")
+        object.__setattr__(self, "lag", lag)
+        if self.dodge not in DODGES:
+            raise ValueError(f"dodge must be one of {DODGES}, got {self.dodge!r}")
+        if self.align not in ALIGNS:
+            raise ValueError(f"align must be one of {ALIGNS}, got {self.align!r}")
+        for name in ("hesitate", "freeze", "wander", "lapse", "slip", "eager"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be a probability in [0, 1]")
+        if self.anticipate not in (0, 1, 2):
+            raise ValueError(f"anticipate must be 0, 1 or 2 steps, got {self.anticipate!r}")
+        if self.look < 1 or self.watch < 1 or self.pause < 1 or self.walk < 1:
+            raise ValueError("look, watch, pause and walk must be at least 1")
+        if int(self.episodes) < 1:
+            raise ValueError("episodes must be a positive integer")
+
+
+@dataclass(frozen=True)
+class FroggerTeacher(Teacher):
+    """A synthetic Frogger player; ``params`` holds the fields of ``HumanModel``."""
+
+    def model(self) -> HumanModel:
+        known = {f.name for f in fields(HumanModel)}
+        unknown = sorted(set(self.params) - known)
+        if unknown:
+            raise ValueError(f"teacher {self.name!r}: unknown parameter(s) {unknown}; "
+                             f"known: {sorted(known)}")
+        return HumanModel(**self.params)
+
+    def start(self, env: Domain, rng: np.random.Generator) -> TeacherAgent:
+        return FroggerPlayer(self.model(), rng)
+
+
+def extrapolate(view: np.ndarray, steps: int) -> np.ndarray:
+    """The screen ``view`` as it will look ``steps`` steps later (cars moved, frog still)."""
+    screen, frog = screen_of(view)
+    for row in ROAD_ROWS:
+        cells = screen[row]
+        if (cells == CAR_R).any():
+            screen[row] = np.roll(cells, steps)
+        elif (cells == CAR_L).any():
+            screen[row] = np.roll(cells, -steps)
+    if screen[frog] != GOOD:  # a car will be on the frog: show it beside the frog instead
+        screen[frog] = GOOD
+    return observe(screen, frog)
+
+
+def _teacher(name: str, skill: str, style: str, **params: Any) -> FroggerTeacher:
+    model = HumanModel(**params)
+    return FroggerTeacher(name=name, skill=skill, style=style, params=asdict(model))
+
+
+class FroggerPlayer(TeacherAgent):
+    """One game of one synthetic teacher: ``act(obs)`` answers a (possibly stale) screen."""
+
+    def __init__(self, model: HumanModel, rng: np.random.Generator):
+        self.m = model
+        self.rng = rng
+        self.history: list[np.ndarray] = []
+        self.last_move = -1
+        self.last_action = STAY
+        self.pause = 0
+        self.walk = 0
+        self.walk_dir = LEFT
+        self._lag_cdf = np.cumsum(model.lag)
+
+    def act(self, obs: np.ndarray) -> int:
+        self.history.append(obs)
+        t = len(self.history) - 1
+        m, rng = self.m, self.rng
+        if self.pause > 0:
+            self.pause -= 1
+            return STAY
+        on_bank = locate(obs)[0] in _BANKS
+        p_pause = m.freeze if not on_bank else 0.0 if m.situational else m.hesitate
+        if p_pause and rng.random() < p_pause:
+            return self._start_pause()
+        if m.eager and self.last_move == t - 1 and rng.random() < m.eager:
+            return self._press(t, self.last_action)  # a double press, without looking
+        lag = int(np.searchsorted(self._lag_cdf, rng.random(), side="right"))
+        seen = max(t - lag, 0)
+        view = self.history[seen]
+        if seen <= self.last_move and seen < t:  # the screen seen predates the last move
+            if not m.trust:
+                return STAY  # wait until the screen shows where the frog went
+            view = observe(screen_of(view)[0], locate(obs))  # old traffic, known frog
+        if m.anticipate:
+            view = extrapolate(view, m.anticipate)
+        action = self.decide(view)
+        if m.situational and action == UP and on_bank and rng.random() < m.hesitate:
+            return self._start_pause()  # thinks twice before stepping onto the road
+        if m.slip and rng.random() < m.slip:
+            action = int(rng.integers(5))
+        return self._press(t, action)
+
+    def _start_pause(self) -> int:
+        self.pause = int(self.rng.geometric(1.0 / self.m.pause)) - 1
+        return STAY
+
+    def _press(self, t: int, action: int) -> int:
+        if action != STAY:
+            self.last_move, self.last_action = t, action
+        return action
+
+    def decide(self, view: np.ndarray) -> int:
+        """The teacher's choice for the screen ``view`` (an observation)."""
+        m, rng = self.m, self.rng
+
+        def cell(dr: int, dc: int) -> int:
+            i = INDEX.get((dr, dc))
+            return EMPTY if i is None else int(view[i])
+
+        row, col = locate(view)
+        left, right, up = cell(0, -1), cell(0, 1), cell(-1, 0)
+        on_bank = row in _BANKS
+        if self.walk > 0 and not on_bank:
+            self.walk = 0
+        if self.walk > 0 or (on_bank and not m.situational and m.wander
+                             and rng.random() < m.wander):
+            return self._walk(left, right)
+        if m.lapse and row != RIVER_ROW and rng.random() < m.lapse:
+            return UP
+        if row == RIVER_ROW:
+            return UP
+        if up == WATER:  # on the river bank: line up under a stone
+            return LEFT if cell(-1, -1) == GOOD else RIGHT
+        if m.align == "start" and row == START_ROW and cell(-_STONE_VIEW, 0) != GOOD:
+            return LEFT if cell(-_STONE_VIEW, -1) == GOOD else RIGHT
+        at_edge = col == 0 or col == COLS - 1
+        if self._up_clear(cell) and not (m.edge_aware and at_edge):
+            return UP
+        threat = any(cell(0, -k) == CAR_R or cell(0, k) == CAR_L for k in range(1, m.watch + 1))
+        if threat:
+            return self._dodge(cell, left, right, up)
+        if m.edge_aware and at_edge:
+            if col == 0 and right == GOOD:
+                return RIGHT
+            if col == COLS - 1 and left == GOOD:
+                return LEFT
+        if m.situational and on_bank and m.wander and rng.random() < m.wander:
+            return self._walk(left, right)  # fidgets while waiting for a gap
+        return STAY
+
+    def _walk(self, left: int, right: int) -> int:
+        """One step of an aimless sideways walk on a bank (turning at the screen edge)."""
+        if self.walk <= 0:
+            self.walk = int(self.rng.geometric(1.0 / self.m.walk))
+            self.walk_dir = LEFT if self.rng.random() < 0.5 else RIGHT
+        self.walk -= 1
+        if (self.walk_dir == LEFT and left == EMPTY) or (
+                self.walk_dir == RIGHT and right == EMPTY):
+            self.walk_dir = RIGHT if self.walk_dir == LEFT else LEFT
+        return self.walk_dir
+
+    def _up_clear(self, cell: Any) -> bool:
+        if cell(-1, 0) != GOOD:
+            return False
+        for k in range(1, self.m.look + 1):
+            if cell(-1, -k) == CAR_R or cell(-1, k) == CAR_L:
+                return False
+        return True
+
+    def _dodge(self, cell: Any, left: int, right: int, up: int) -> int:
+        if self.m.dodge == "dash" and up == GOOD:
+            return UP
+        if self.m.dodge == "run":
+            if cell(0, 1) == CAR_L or any(cell(0, k) == CAR_L for k in range(2, self.m.watch + 1)):
+                if left == GOOD:
+                    return LEFT
+            elif right == GOOD:
+                return RIGHT
+        return DOWN
+
+
+#: the fourteen teachers: (name, skill, style, HumanModel fields)
+_TEACHERS: tuple[tuple[str, str, str, dict[str, Any]], ...] = (
+    ("t01", "careful", "looks three cells out, waits for wide gaps, steps back from cars",
+     dict(lag=(0.25, 0.4, 0.35), look=3, watch=3, dodge="down", situational=True,
+          hesitate=0.45, pause=6.0, wander=0.4, walk=4.0, freeze=0.005, lapse=0.008,
+          slip=0.005, episodes=46)),
+    ("t02", "quick", "runs ahead of cars, sometimes presses twice",
+     dict(lag=(0.19, 0.38, 0.43), look=2, watch=1, dodge="run", situational=True,
+          hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01, slip=0.01, eager=0.1,
+          episodes=110)),
+    ("t03", "planner", "lines up under a stone in the start row, then goes straight up",
+     dict(lag=(0.18, 0.4, 0.42), look=2, watch=1, dodge="down", align="start",
+          situational=True, hesitate=0.45, pause=7.0, wander=0.3, walk=3.0, lapse=0.01,
+          slip=0.01, episodes=109)),
+    ("t04", "dasher", "dashes up when a car comes, fidgets on the banks",
+     dict(lag=(0.17, 0.4, 0.43), look=2, watch=1, dodge="dash", situational=True,
+          hesitate=0.4, pause=6.0, wander=0.45, walk=4.0, lapse=0.015, slip=0.01,
+          episodes=82)),
+    ("t05", "wanderer", "walks about on the banks while waiting for a gap",
+     dict(lag=(0.15, 0.42, 0.43), look=2, watch=1, dodge="down", situational=True,
+          hesitate=0.4, pause=7.0, wander=0.55, walk=5.0, lapse=0.01, slip=0.01,
+          episodes=52)),
+    ("t06", "hesitant", "waits to see every move land, watches far along its lane",
+     dict(lag=(0.3, 0.45, 0.25), look=2, watch=3, dodge="down", trust=False, hesitate=0.2,
+          pause=5.0, wander=0.15, walk=3.0, lapse=0.01, slip=0.01, episodes=73)),
+    ("t07", "runner", "runs ahead of cars along the lane",
+     dict(lag=(0.18, 0.4, 0.42), look=2, watch=1, dodge="run", situational=True,
+          hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01, slip=0.01,
+          episodes=114)),
+    ("t08", "steady", "average at everything",
+     dict(lag=(0.14, 0.42, 0.44), look=2, watch=1, dodge="down", situational=True,
+          hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.01, slip=0.01,
+          episodes=80)),
+    ("t09", "reckless", "looks only at the cells next to the frog, plays many short games",
+     dict(lag=(0.35, 0.3, 0.35), look=1, watch=1, dodge="dash", situational=True,
+          hesitate=0.35, pause=5.0, wander=0.3, walk=3.0, lapse=0.02, slip=0.01, eager=0.1,
+          episodes=139)),
+    ("t10", "slow", "slow reactions, compensates by looking far ahead",
+     dict(lag=(0.13, 0.4, 0.47), look=3, watch=2, dodge="down", situational=True,
+          hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.01, slip=0.01,
+          episodes=69)),
+    ("t11", "edgy", "ignores the screen edges, runs ahead of cars",
+     dict(lag=(0.17, 0.4, 0.43), look=2, watch=1, dodge="run", edge_aware=False,
+          situational=True, hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01,
+          slip=0.01, episodes=96)),
+    ("t12", "distracted", "takes long breaks anywhere on a bank, mis-presses keys",
+     dict(lag=(0.36, 0.42, 0.22), look=2, watch=2, dodge="down", trust=False, hesitate=0.15,
+          pause=6.0, wander=0.2, walk=3.0, lapse=0.01, slip=0.03, episodes=51)),
+    ("t13", "impatient", "goes up before looking properly, double presses",
+     dict(lag=(0.3, 0.35, 0.35), look=2, watch=1, dodge="dash", situational=True,
+          hesitate=0.35, pause=5.0, wander=0.3, walk=3.0, lapse=0.03, slip=0.01, eager=0.15,
+          episodes=123)),
+    ("t14", "anticipator", "has learnt its delay: acts on where the cars will be",
+     dict(lag=(0.3, 0.35, 0.35), anticipate=1, look=2, watch=1, dodge="down",
+          situational=True, hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.01,
+          slip=0.01, episodes=77)),
+)
+
+
+def teachers() -> list[FroggerTeacher]:
+    """The fourteen synthetic Frogger teachers, in a fixed order."""
+    return [_teacher(name, skill, style, **params) for name, skill, style, params in _TEACHERS]
