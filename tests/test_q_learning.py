@@ -4,83 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tabular_mdps import TwoStep, make_task, treadmill
 
-from afd_bench.domains.base import Domain
 from afd_bench.domains.chain import Chain
 from afd_bench.evaluation import evaluate
 from afd_bench.plugins import get_solver
-from afd_bench.solvers.base import Budget, EvalSettings, Task
 from afd_bench.solvers.q_learning import QLearning
 from afd_bench.testing import check_solver
 
-
-class TwoStep(Domain):
-    """A -(right: +1)-> B -(any: +2)-> end, or A -(left: 0)-> end; gamma 0.5.
-
-    Q(A, right) = 1 + 0.5 * 2 = 2, Q(A, left) = 0, Q(B, .) = 2 (no bootstrap at the end).
-    ``extra`` adds constant features of those cardinalities (to force hashed tables).
-    """
-
-    name = "test-two-step"
-    max_return = 3.0
-    action_names = ("left", "right")
-    gamma = 0.5
-    max_steps = 10
-
-    def __init__(self, extra: tuple[int, ...] = ()):
-        self.feature_names = ("where",) + tuple(f"x{i}" for i in range(len(extra)))
-        self.cardinalities = (2,) + tuple(extra)
-        self._init_spaces()
-        self._s = 0
-
-    def _obs(self):
-        return np.array([self._s] + [0] * (len(self.cardinalities) - 1), dtype=np.int64)
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        exploring = bool((options or {}).get("exploring_start"))
-        self._s = int(self.np_random.integers(2)) if exploring else 0
-        return self._obs(), {}
-
-    def step(self, action):
-        if self._s == 1:
-            return self._obs(), 2.0, True, False, {}
-        if int(action) == 1:
-            self._s = 1
-            return self._obs(), 1.0, False, False, {}
-        return self._obs(), 0.0, True, False, {}
-
-
-class Treadmill(Domain):
-    """One state, one action, +1 per step, never terminal: cut after ``max_steps = 3``."""
-
-    name = "test-treadmill"
-    max_return = 3.0
-    feature_names = ("here",)
-    cardinalities = (1,)
-    action_names = ("walk",)
-    gamma = 0.5
-    max_steps = 3
-
-    def __init__(self):
-        self._init_spaces()
-        self._t = 0
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self._t = 0
-        return np.zeros(1, dtype=np.int64), {}
-
-    def step(self, action):
-        self._t += 1
-        return np.zeros(1, dtype=np.int64), 1.0, False, self._t >= self.max_steps, {}
-
-
-def make_task(factory, episodes=200, features=None, seed=0, stop=True, every=10, n_eval=4):
-    return Task(domain_factory=factory, features=features, feature_names=(), demos=None,
-                budget=Budget(episodes=episodes),
-                evaluation=EvalSettings(every=every, episodes=n_eval, stop_on_converge=stop),
-                seed=np.random.SeedSequence(seed), eval_seeds=tuple(range(n_eval)))
+Treadmill = treadmill(3, 0.5)
 
 
 def test_registered_with_parameters_stored_unchanged():

@@ -4,82 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tabular_mdps import TwoStep, make_task, treadmill
 
-from afd_bench.domains.base import Domain
 from afd_bench.domains.pong import Pong
 from afd_bench.evaluation import evaluate
 from afd_bench.plugins import get_solver
-from afd_bench.solvers.base import Budget, EvalSettings, Task
 from afd_bench.solvers.sarsa_lambda import SarsaLambda, _Traces
 from afd_bench.testing import check_solver
 
-
-class TwoStep(Domain):
-    """A -(right: +1)-> B -(any: +2)-> end, or A -(left: 0)-> end; gamma 0.5.
-
-    Q(A, right) = 2, Q(A, left) = 0, Q(B, .) = 2 (terminal targets are the reward alone).
-    """
-
-    name = "test-two-step"
-    max_return = 3.0  # the metric is the undiscounted return, 1 + 2
-    feature_names = ("where",)
-    cardinalities = (2,)
-    action_names = ("left", "right")
-    gamma = 0.5
-    max_steps = 10
-
-    def __init__(self):
-        self._init_spaces()
-        self._s = 0
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self._s = 0
-        return np.array([0], dtype=np.int64), {}
-
-    def step(self, action):
-        if self._s == 1:
-            return np.array([1], dtype=np.int64), 2.0, True, False, {}
-        if int(action) == 1:
-            self._s = 1
-            return np.array([1], dtype=np.int64), 1.0, False, False, {}
-        return np.array([0], dtype=np.int64), 0.0, True, False, {}
-
-
-class Treadmill(Domain):
-    """One state, one action, +1 per step, gamma 0.5, never terminal, cut after 3 steps.
-
-    The time limit is not part of the state, so the state's value is 1 / (1 - 0.5) = 2; a
-    solver that treated the cut as terminal would settle at 1.5 instead.
-    """
-
-    name = "test-treadmill"
-    max_return = None
-    feature_names = ("here",)
-    cardinalities = (1,)
-    action_names = ("walk",)
-    gamma = 0.5
-    max_steps = 3
-
-    def __init__(self):
-        self._init_spaces()
-        self._t = 0
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self._t = 0
-        return np.zeros(1, dtype=np.int64), {}
-
-    def step(self, action):
-        self._t += 1
-        return np.zeros(1, dtype=np.int64), 1.0, False, self._t >= self.max_steps, {}
-
-
-def make_task(factory, episodes=200, features=None, seed=0, stop=True, every=10, n_eval=4):
-    return Task(domain_factory=factory, features=features, feature_names=(), demos=None,
-                budget=Budget(episodes=episodes),
-                evaluation=EvalSettings(every=every, episodes=n_eval, stop_on_converge=stop),
-                seed=np.random.SeedSequence(seed), eval_seeds=tuple(range(n_eval)))
+Treadmill = treadmill(3, 0.5)
 
 
 def test_registered_with_parameters_stored_unchanged():
