@@ -23,10 +23,9 @@ stored state-action values (``QTable.size``).
 
 from __future__ import annotations
 
-from afd_bench.evaluation import train_loop
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.tabular import GreedyTablePolicy, choose, greedy_action, make_table
+from afd_bench.solvers.tabular import choose, greedy_action, make_table, train_table
 
 
 class MonteCarlo(Solver):
@@ -97,10 +96,7 @@ class MonteCarlo(Solver):
                 q[r, a] += (g - q[r, a]) / n[r, a]
             return len(rows)
 
-        return train_loop(task, run_episode, lambda: GreedyTablePolicy(table),
-                          lambda: table.size,
-                          info={"table": "dense" if table.abstraction.dense else "hashed",
-                                "abstract_states": table.abstraction.n_states})
+        return train_table(task, table, run_episode)
 
 
 @hookimpl

@@ -21,10 +21,9 @@ the number of stored state-action values (``QTable.size``).
 
 from __future__ import annotations
 
-from afd_bench.evaluation import train_loop
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.tabular import GreedyTablePolicy, greedy_action, make_table
+from afd_bench.solvers.tabular import greedy_action, make_table, train_table
 
 
 class QLearning(Solver):
@@ -107,10 +106,7 @@ class QLearning(Solver):
                     return steps
                 r = r2
 
-        return train_loop(task, run_episode, lambda: GreedyTablePolicy(table),
-                          lambda: table.size,
-                          info={"table": "dense" if table.abstraction.dense else "hashed",
-                                "abstract_states": table.abstraction.n_states})
+        return train_table(task, table, run_episode)
 
 
 @hookimpl

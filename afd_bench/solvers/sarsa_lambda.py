@@ -25,10 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from afd_bench.evaluation import train_loop
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.tabular import GreedyTablePolicy, greedy_action, make_table
+from afd_bench.solvers.tabular import greedy_action, make_table, train_table
 
 TRACES = ("replacing", "accumulating")
 
@@ -178,10 +177,7 @@ class SarsaLambda(Solver):
                     return steps
                 r, a = r2, a2
 
-        return train_loop(task, run_episode, lambda: GreedyTablePolicy(table),
-                          lambda: table.size,
-                          info={"table": "dense" if table.abstraction.dense else "hashed",
-                                "abstract_states": table.abstraction.n_states})
+        return train_table(task, table, run_episode)
 
 
 @hookimpl

@@ -8,10 +8,13 @@ during training.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from afd_bench.abstraction import Abstraction
-from afd_bench.solvers.base import Policy, Task
+from afd_bench.evaluation import train_loop
+from afd_bench.solvers.base import LearnResult, Policy, Task
 from afd_bench.tables import QTable
 
 
@@ -54,3 +57,10 @@ class GreedyTablePolicy(Policy):
     def act(self, obs: np.ndarray) -> int:
         q = self.table.values(self.key(obs))
         return 0 if q is None else int(np.argmax(q))
+
+
+def train_table(task: Task, table: QTable, run_episode: Callable[[int], int]) -> LearnResult:
+    """Run the shared training loop for a tabular solver: greedy policy and size from ``table``."""
+    return train_loop(task, run_episode, lambda: GreedyTablePolicy(table), lambda: table.size,
+                      info={"table": "dense" if table.abstraction.dense else "hashed",
+                            "abstract_states": table.abstraction.n_states})
