@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.tabular import choose, greedy_action, make_table, train_table
+from afd_bench.solvers.tabular import choose, greedy_action, start_tabular, train_table
 
 
 class MonteCarlo(Solver):
@@ -49,11 +49,8 @@ class MonteCarlo(Solver):
     def learn(self, task: Task) -> LearnResult:
         if not 0.0 <= float(self.epsilon) <= 1.0:
             raise ValueError(f"epsilon must lie in [0, 1], got {self.epsilon!r}")
-        env = task.domain_factory()
-        table = make_table(task, init=float(self.init))
+        env, table, rng = start_tabular(task, float(self.init))
         key = table.abstraction.key
-        rng = task.rng(0)
-        env.reset(seed=int(rng.integers(2**31 - 1)))
         gamma = float(env.gamma)
         n_actions = table.n_actions
         epsilon = float(self.epsilon)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.tabular import greedy_action, make_table, train_table
+from afd_bench.solvers.tabular import greedy_action, start_tabular, train_table
 
 
 class QLearning(Solver):
@@ -60,12 +60,9 @@ class QLearning(Solver):
 
     def learn(self, task: Task) -> LearnResult:
         self._check()
-        env = task.domain_factory()
         init = float(self.init)
-        table = make_table(task, init=init)
+        env, table, rng = start_tabular(task, init)
         key = table.abstraction.key
-        rng = task.rng(0)
-        env.reset(seed=int(rng.integers(2**31 - 1)))
         gamma = float(env.gamma)
         n_actions = table.n_actions
         alpha = float(self.alpha)

@@ -27,7 +27,7 @@ import numpy as np
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
-from afd_bench.solvers.tabular import greedy_action, make_table, train_table
+from afd_bench.solvers.tabular import greedy_action, start_tabular, train_table
 
 TRACES = ("replacing", "accumulating")
 
@@ -127,11 +127,8 @@ class SarsaLambda(Solver):
 
     def learn(self, task: Task) -> LearnResult:
         self._check()
-        env = task.domain_factory()
-        table = make_table(task, init=float(self.init))
+        env, table, rng = start_tabular(task, float(self.init))
         key = table.abstraction.key
-        rng = task.rng(0)
-        env.reset(seed=int(rng.integers(2**31 - 1)))
         gamma = float(env.gamma)
         n_actions = table.n_actions
         alpha, decay = float(self.alpha), gamma * float(self.lam)

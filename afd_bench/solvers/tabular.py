@@ -13,17 +13,34 @@ from collections.abc import Callable
 import numpy as np
 
 from afd_bench.abstraction import Abstraction
+from afd_bench.domains.base import Domain
 from afd_bench.evaluation import train_loop
 from afd_bench.solvers.base import LearnResult, Policy, Task
 from afd_bench.tables import QTable
 
 
-def make_table(task: Task, init: float = 0.0) -> QTable:
-    """A Q-table over the task's abstract space (all features when ``task.features`` is None)."""
-    env = task.domain_factory()
+def make_table(task: Task, init: float = 0.0, env: Domain | None = None) -> QTable:
+    """A Q-table over the task's abstract space (all features when ``task.features`` is None).
+
+    ``env`` (an instance of the task's domain) saves building one just to read its shape.
+    """
+    env = task.domain_factory() if env is None else env
     abstraction = Abstraction(env.cardinalities, task.features)
     return QTable(abstraction, len(env.action_names), max_entries=task.max_table_entries,
                   init=init)
+
+
+def start_tabular(task: Task, init: float = 0.0) -> tuple[Domain, QTable, np.random.Generator]:
+    """The training env, its Q-table and the solver's generator, seeded from the task.
+
+    The env is reset once with a seed drawn from the generator, so every later reset (which
+    solvers call without a seed) continues the same reproducible stream.
+    """
+    env = task.domain_factory()
+    table = make_table(task, init=init, env=env)
+    rng = task.rng(0)
+    env.reset(seed=int(rng.integers(2**31 - 1)))
+    return env, table, rng
 
 
 def choose(q: np.ndarray | None, n_actions: int, rng: np.random.Generator,
