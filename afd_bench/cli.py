@@ -316,10 +316,12 @@ def cmd_select(args: argparse.Namespace) -> int:
     except TypeError as exc:
         raise InputError(f"bad parameters for selector {args.selector!r}: {exc}") from None
     demos = read_demos(args.demos)
-    idle = None
+    idle = keep = None
     if demos.domain in plugins.domains:
-        idle = getattr(plugins.domains.get(demos.domain), "idle_action", None)
-    demos = demos.successful().drop_idle(idle)
+        domain_cls = plugins.domains.get(demos.domain)
+        idle = getattr(domain_cls, "idle_action", None)
+        keep = getattr(domain_cls, "idle_keep", None)
+    demos = demos.successful().drop_idle(idle, keep)
     if len(demos) == 0:
         raise InputError(f"{args.demos}: no samples left after keeping successful episodes")
     selector = _with_random_state(selector, np.random.SeedSequence(args.seed))

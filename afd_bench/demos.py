@@ -88,21 +88,35 @@ class Demonstrations:
             return self
         return self.with_table(self.table[self.table["success"].fillna(False).astype(bool)])
 
-    def drop_idle(self, idle_action: int | None) -> Demonstrations:
-        """Drop redundant idle samples: the teacher pressed nothing and the state is unchanged.
+    def drop_idle(self, idle_action: int | None, keep: int | None = None) -> Demonstrations:
+        """Drop redundant idle samples: the teacher pressed nothing while thinking or pausing.
 
-        A sample is redundant when its action is ``idle_action`` and its features equal those
-        of the previous sample of the same episode (the teacher was thinking or pausing).
+        An ``idle_action`` sample is redundant when its features equal those of the previous
+        sample of the same episode (nothing changed while the teacher waited) or, with
+        ``keep``, when it comes after the first ``keep`` samples of a run of idle samples:
+        in a domain whose state changes every step (moving traffic) the screen never
+        repeats, so a pause is recognised by its length -- waiting longer than a reaction
+        time repeats the decision to wait.  Runs are counted within an episode.
         """
         if idle_action is None or len(self.table) == 0:
             return self
+        if keep is not None and (not isinstance(keep, int | np.integer) or keep < 1):
+            raise ValueError(f"keep must be None or an integer >= 1, got {keep!r}")
         t = self.table
         feats = t.loc[:, list(self.feature_names)].to_numpy()
-        same_ep = ((t["teacher"].to_numpy()[1:] == t["teacher"].to_numpy()[:-1])
-                   & (t["episode"].to_numpy()[1:] == t["episode"].to_numpy()[:-1]))
-        same_state = (feats[1:] == feats[:-1]).all(axis=1)
-        redundant = np.concatenate([[False], same_ep & same_state])
-        redundant &= t["action"].to_numpy() == idle_action
+        teacher, episode = t["teacher"].to_numpy(), t["episode"].to_numpy()
+        same_ep = np.concatenate([[False], (teacher[1:] == teacher[:-1])
+                                  & (episode[1:] == episode[:-1])])
+        idle = t["action"].to_numpy() == idle_action
+        same_state = np.concatenate([[False], (feats[1:] == feats[:-1]).all(axis=1)])
+        redundant = idle & same_ep & same_state
+        if keep is not None:
+            # position of each idle sample in its run: count since the last run start
+            starts = idle & ~(same_ep & np.concatenate([[False], idle[:-1]]))
+            run_id = np.cumsum(starts)
+            first = np.flatnonzero(starts)
+            pos = np.arange(len(t)) - first[np.maximum(run_id - 1, 0)] + 1
+            redundant |= idle & (pos > keep)
         return self.with_table(t[~redundant])
 
     def select_teachers(self, names: Sequence[str]) -> Demonstrations:

@@ -227,3 +227,29 @@ def test_same_results_from_every_executor(toy_plugin, tmp_path):
     assert outs[0] == outs[1] == outs[2]
     assert len(outs[0]) == len(specs)
     assert {v[4] for k, v in outs[0].items() if k != bad.run_id} == {("pos",), ("pos", "noise")}
+
+
+def _suite_with_selector(selector: str, params: str = "") -> str:
+    return conftest.TOY_SUITE + f"""
+[[experiments.line.methods]]
+label = "AfD spec"
+selector = "{selector}"
+{params}
+solver = "toy-q"
+"""
+
+
+def test_prefix_specs_in_a_suite_expand_like_built_ins(toy_plugin):
+    suite = parse_suite(_suite_with_selector("sklearn:sklearn.feature_selection.SelectKBest",
+                                             "selector_params = { k = 1 }"))
+    specs = [s for s in expand(suite, "quick") if s.label == "AfD spec"]
+    assert len(specs) == 2 and specs[0].selector_params == {"k": 1}
+    named = parse_suite(_suite_with_selector("features:x0"))
+    assert [s.selector for s in expand(named, "quick") if s.label == "AfD spec"] == [
+        "features:x0"] * 2
+    with pytest.raises(UnknownPluginError, match="unknown selector 'sklern'"):
+        expand(parse_suite(_suite_with_selector("sklern:sklearn.feature_selection.SelectKBest")),
+               "quick")
+    with pytest.raises(SpecError, match="AfD spec.*bad parameters for selector 'features"):
+        expand(parse_suite(_suite_with_selector("features:x0", "selector_params = { n = 1 }")),
+               "quick")

@@ -111,6 +111,24 @@ def test_drop_idle_drops_only_redundant_idle_samples():
     assert len(demos.drop_idle(None)) == len(demos)  # a domain without an idle action
 
 
+def test_drop_idle_with_keep_cuts_long_pauses_to_their_first_samples():
+    idle = 0
+    rows = [("a", 0, k, k % 5, 0, a, 0.0) for k, a in enumerate([idle, idle, idle, 1, idle, idle,
+                                                               idle, idle, 1])]
+    rows += [("a", 1, 0, 0, 1, idle, 0.0), ("a", 1, 1, 1, 1, idle, 0.0),  # a new run
+             ("b", 1, 0, 2, 1, idle, 0.0)]
+    demos = _demos(rows)
+    assert len(demos.drop_idle(idle)) == len(demos)  # the state changes every step
+    kept = demos.drop_idle(idle, keep=2)
+    assert list(zip(kept.table["teacher"], kept.table["episode"], kept.table["step"],
+                    strict=True)) == [("a", 0, 0), ("a", 0, 1), ("a", 0, 3), ("a", 0, 4),
+                                      ("a", 0, 5), ("a", 0, 8), ("a", 1, 0), ("a", 1, 1),
+                                      ("b", 1, 0)]
+    assert len(demos.drop_idle(idle, keep=1)) == 6
+    with pytest.raises(ValueError, match="keep must be None or an integer >= 1"):
+        demos.drop_idle(idle, keep=0)
+
+
 # ------------------------------------------------------------------------------------------
 # malformed files: a DemonstrationsError naming the file (row, column), file untouched
 # ------------------------------------------------------------------------------------------

@@ -249,6 +249,17 @@ def test_feature_frequency():
     assert not bool(ffreq.set_index("feature").loc["3u2l", "key"])
 
 
+def test_feature_frequency_keeps_two_rows_of_one_selector_apart():
+    runs = [result("pong", "c45-greedy", "monte-carlo", seed, features=feats, label=label,
+                   spec_cls=LabeledSpec)
+            for seed in (0, 1)
+            for label, feats in (("AfD C4.5-greedy", PONG[:4]),
+                                 ("AfD C4.5-greedy (C4.5 tree)", PONG[:2]))]
+    wide = tb.feature_frequency_wide(tb.feature_frequency(runs)).set_index("Feature")
+    assert wide.loc["ball-Y", "AfD C4.5-greedy"] == "2/2"
+    assert wide.loc["ball-Y", "AfD C4.5-greedy (C4.5 tree)"] == "0/2"
+
+
 def test_markov_break_table():
     df = tb.markov_break_table(chain_runs())
     rows = {(r["abstraction"], r["solver"]): r for r in df.to_dict("records")}

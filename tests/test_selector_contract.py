@@ -6,7 +6,10 @@ added later (built in or from an installed plugin) is checked without editing th
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
+import pandas as pd
 import pytest
 from sklearn.base import clone
 from sklearn.utils.estimator_checks import parametrize_with_checks
@@ -27,9 +30,15 @@ def _seeded(est):
     return est
 
 
+#: constructor parameters for selectors that need some (``features`` keeps the names given)
+PARAMS: dict[str, dict] = {"features": {"names": [0]}}
+#: selectors that do not learn from the demonstrations, with the reason
+NOT_LEARNING = {"features": "keeps the features it is given (tested in test_named_features)"}
+
+
 def _registered_selectors():
     registry = load_plugins().selectors
-    return [_seeded(registry.get(name)()) for name in registry.names()]
+    return [_seeded(registry.get(name)(**PARAMS.get(name, {}))) for name in registry.names()]
 
 
 SELECTORS = _registered_selectors()
@@ -49,7 +58,8 @@ def test_scikit_learn_estimator_checks(estimator, check):
     check(estimator)
 
 
-@pytest.mark.parametrize("selector", SELECTORS, ids=lambda s: type(s).name)
+@pytest.mark.parametrize("selector", [s for s in SELECTORS if type(s).name not in NOT_LEARNING],
+                         ids=lambda s: type(s).name)
 def test_keeps_the_two_relevant_features(selector):
     data = synthetic_selection_data()
     fitted = clone(selector).fit(data["X"], data["y"], groups=data["groups"],
@@ -60,3 +70,21 @@ def test_keeps_the_two_relevant_features(selector):
     assert set(data["relevant"]) <= kept, (
         f"{type(selector).name} kept {sorted(kept)}; the actions depend on "
         f"{list(data['relevant'])}")
+
+
+def test_named_features_keeps_what_it_is_given_and_names_unknown_ones():
+    from afd_bench.errors import InputError
+    from afd_bench.plugins import build
+
+    data = synthetic_selection_data()
+    frame = pd.DataFrame(data["X"], columns=data["feature_names"])
+    names = [data["feature_names"][3], data["feature_names"][0]]
+    spec = build("selector", "features:" + ",".join(names))
+    assert spec.fit(frame, data["y"]).get_support(indices=True).tolist() == [0, 3]
+    by_index = build("selector", "features", {"names": [2]}).fit(data["X"], data["y"])
+    assert by_index.get_support(indices=True).tolist() == [2]
+    typo = names[0][:-1] + "?"
+    with pytest.raises(InputError, match=re.escape(f"unknown feature {typo!r}; did you mean")):
+        build("selector", f"features:{typo}").fit(frame, data["y"])
+    with pytest.raises(InputError, match="needs at least one feature name"):
+        build("selector", "features").fit(frame, data["y"])

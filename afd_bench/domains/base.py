@@ -64,6 +64,9 @@ class Domain(gym.Env):
     value_labels: dict[str, Sequence[str]] = {}
     key_features: tuple[str, ...] = ()
     idle_action: int | None = None
+    #: a run of idle samples longer than this is a pause: ``drop_idle`` keeps its first
+    #: ``idle_keep`` samples (None: only idle samples with an unchanged state are dropped)
+    idle_keep: int | None = None
     gamma: float = 1.0
     max_steps: int = 1000
 

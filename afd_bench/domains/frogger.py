@@ -181,6 +181,10 @@ class Frogger(Domain):
     value_labels = {n: VALUE_LABELS for n in FEATURE_NAMES}
     key_features = KEY_FEATURES
     idle_action = STAY
+    #: the screen changes every step, so a pause shows only by its length: two idle samples
+    #: (0.3 s at 7 steps per second, a human reaction time) are a decision to wait, the
+    #: rest of a longer run is the player thinking or taking a break (``drop_idle``)
+    idle_keep = 2
     gamma = 1.0
     #: games each teacher plays in a 10-minute session: ``None`` lets every teacher play its
     #: own count (``Teacher.params["episodes"]``), since fast players fit more games in.

@@ -5,9 +5,13 @@ The paper's teachers were people playing at 7 steps per second for 10 minutes ea
 the paper names in its Section 5 and that anyone playing at that speed shows.  Each teacher is
 a ``FroggerTeacher`` whose ``params`` are the fields of ``HumanModel``:
 
-Reaction latency (``lag``, ``anticipate``, ``trust``)
+Reaction latency (``lag``, ``anticipate``, ``trust``, ``track``)
     Every decision answers the screen of 0, 1 or 2 steps ago, drawn per decision with these
-    probabilities (a reaction time of ~0.25 s is ~1.75 steps at 7 steps/s).  Most players
+    probabilities (a reaction time of ~0.25 s is ~1.75 steps at 7 steps/s).  Only the car
+    coming at the frog along its own lane is seen at once (``track``, on for every teacher):
+    people follow the moving thing next to their character, and a car beside the frog ends a
+    pause.  Without it a lagging player never survives a car in its lane, so the successful
+    games would show no reaction to the cells beside the frog at all.  Most players
     know where their own key presses have put the frog and only see the traffic late
     (``trust``); a player with ``trust=False`` waits after each move until the screen it is
     looking at shows where the frog went.  A player who has learnt its delay anticipates: it
@@ -45,20 +49,16 @@ along the rows where a teacher looks further or watches its lane; the row the fr
 
 Calibration (measured; ``t01`` is the careful best player):
 
-- success over 2,000 games each: t01 49%, the others 33-40% (the paper: 31-55%);
-- demo sets after ``successful()`` and ``drop_idle`` (mean of 8 seeds): all teachers 455
-  demonstrations and 15,200 samples (the paper: 464 and 17,221; per teacher sd 11 and 265,
-  the paper 9.3 and 274); the best (measured) teacher -- t01 in 7 of 8 seeds -- 25.5
-  demonstrations and 1,307 samples (the paper: 24 and 1,252);
-- direct LfD (an entropy decision tree on all 254 features) wins 41% of games trained on all
-  teachers and 17% on the best one (the paper: 43.9% and 17.1%): hesitation, fidgeting and
-  reaction latency make the demonstrated mapping inconsistent;
-- ``cfs-voting`` on all teachers and ``cfs`` on t01 choose the five key cells (4-15 features
-  in all); Monte Carlo control on the key cells wins >99% of games.
-
-``drop_idle`` removes almost nothing here: the traffic moves every step, so no two samples
-share a screen.  The idle samples of a pause stay in the demonstrations, as the screen did
-change while the player thought.
+- success over 2,000 games each: t01 53%, the others 34-47% (the paper: 31-55%);
+- demo sets after ``successful()`` and ``drop_idle`` with ``Frogger.idle_keep = 2`` (runs of
+  idle samples cut to their first two, the paper's "redundant samples caused by the player not
+  pressing keys while thinking or taking a small break"), seeds 0-3: all teachers 448-470
+  demonstrations and 9,965-10,679 samples -- the paper: 464 and 17,221, so our games are
+  shorter (about 22 samples each against the paper's 37); per teacher sd 11 demonstrations
+  and 130-220 samples (the paper 9.3 and 274).  The measured best teacher is t01 in half of
+  the seeds (24-28 demonstrations, 1,000-1,250 samples; the paper 24 and 1,252); the others'
+  rates are within its sampling noise over a 40-game session;
+- see the README for direct LfD, AfD and the selectors' choices on these sets.
 """
 
 from __future__ import annotations
@@ -119,6 +119,7 @@ class HumanModel:
     lapse: float = 0.01
     slip: float = 0.01
     eager: float = 0.0
+    track: bool = True
     episodes: int = 80
 
     def __post_init__(self) -> None:
@@ -189,14 +190,19 @@ class FroggerPlayer(TeacherAgent):
         self.walk = 0
         self.walk_dir = LEFT
         self._lag_cdf = np.cumsum(model.lag)
+        self.now: np.ndarray | None = None
 
     def act(self, obs: np.ndarray) -> int:
         self.history.append(obs)
+        self.now = obs
         t = len(self.history) - 1
         m, rng = self.m, self.rng
         if self.pause > 0:
-            self.pause -= 1
-            return STAY
+            if m.track and self._threatened(obs):
+                self.pause = 0  # a car coming beside the frog ends the pause
+            else:
+                self.pause -= 1
+                return STAY
         on_bank = locate(obs)[0] in _BANKS
         p_pause = m.freeze if not on_bank else 0.0 if m.situational else m.hesitate
         if p_pause and rng.random() < p_pause:
@@ -253,9 +259,13 @@ class FroggerPlayer(TeacherAgent):
         if m.align == "start" and row == START_ROW and cell(-_STONE_VIEW, 0) != GOOD:
             return LEFT if cell(-_STONE_VIEW, -1) == GOOD else RIGHT
         at_edge = col == 0 or col == COLS - 1
+        if m.track:  # the cars beside the frog are watched as they come, without delay
+            threat = self._threatened(self.now)
+        else:
+            threat = any(cell(0, -k) == CAR_R or cell(0, k) == CAR_L
+                         for k in range(1, m.watch + 1))
         if self._up_clear(cell) and not (m.edge_aware and at_edge):
             return UP
-        threat = any(cell(0, -k) == CAR_R or cell(0, k) == CAR_L for k in range(1, m.watch + 1))
         if threat:
             return self._dodge(cell, left, right, up)
         if m.edge_aware and at_edge:
@@ -266,6 +276,13 @@ class FroggerPlayer(TeacherAgent):
         if m.situational and on_bank and m.wander and rng.random() < m.wander:
             return self._walk(left, right)  # fidgets while waiting for a gap
         return STAY
+
+    def _threatened(self, obs: np.ndarray) -> bool:
+        """Whether a car in the frog's lane is within ``watch`` cells and coming at it."""
+        def near(dc: int) -> int:
+            i = INDEX.get((0, dc))
+            return EMPTY if i is None else int(obs[i])
+        return any(near(-k) == CAR_R or near(k) == CAR_L for k in range(1, self.m.watch + 1))
 
     def _walk(self, left: int, right: int) -> int:
         """One step of an aimless sideways walk on a bank (turning at the screen edge)."""
@@ -302,58 +319,58 @@ class FroggerPlayer(TeacherAgent):
 _TEACHERS: tuple[tuple[str, str, str, dict[str, Any]], ...] = (
     ("t01", "careful", "looks three cells out, waits for wide gaps, steps back from cars",
      dict(lag=(0.25, 0.4, 0.35), look=3, watch=3, dodge="down", situational=True,
-          hesitate=0.45, pause=6.0, wander=0.4, walk=4.0, freeze=0.005, lapse=0.008,
-          slip=0.005, episodes=46)),
+          hesitate=0.45, pause=6.0, wander=0.35, walk=4.0, freeze=0.005, lapse=0.002,
+          slip=0.003, episodes=40)),
     ("t02", "quick", "runs ahead of cars, sometimes presses twice",
      dict(lag=(0.19, 0.38, 0.43), look=2, watch=1, dodge="run", situational=True,
           hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01, slip=0.01, eager=0.1,
-          episodes=110)),
+          episodes=96)),
     ("t03", "planner", "lines up under a stone in the start row, then goes straight up",
      dict(lag=(0.18, 0.4, 0.42), look=2, watch=1, dodge="down", align="start",
-          situational=True, hesitate=0.45, pause=7.0, wander=0.3, walk=3.0, lapse=0.01,
-          slip=0.01, episodes=109)),
+          situational=True, hesitate=0.45, pause=7.0, wander=0.3, walk=3.0, lapse=0.025,
+          slip=0.01, episodes=95)),
     ("t04", "dasher", "dashes up when a car comes, fidgets on the banks",
      dict(lag=(0.17, 0.4, 0.43), look=2, watch=1, dodge="dash", situational=True,
           hesitate=0.4, pause=6.0, wander=0.45, walk=4.0, lapse=0.015, slip=0.01,
-          episodes=82)),
+          episodes=71)),
     ("t05", "wanderer", "walks about on the banks while waiting for a gap",
      dict(lag=(0.15, 0.42, 0.43), look=2, watch=1, dodge="down", situational=True,
-          hesitate=0.4, pause=7.0, wander=0.55, walk=5.0, lapse=0.01, slip=0.01,
-          episodes=52)),
+          hesitate=0.4, pause=7.0, wander=0.55, walk=5.0, lapse=0.02, slip=0.01,
+          episodes=45)),
     ("t06", "hesitant", "waits to see every move land, watches far along its lane",
      dict(lag=(0.3, 0.45, 0.25), look=2, watch=3, dodge="down", trust=False, hesitate=0.2,
-          pause=5.0, wander=0.15, walk=3.0, lapse=0.01, slip=0.01, episodes=73)),
+          pause=5.0, wander=0.15, walk=3.0, lapse=0.01, slip=0.01, episodes=64)),
     ("t07", "runner", "runs ahead of cars along the lane",
      dict(lag=(0.18, 0.4, 0.42), look=2, watch=1, dodge="run", situational=True,
           hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01, slip=0.01,
-          episodes=114)),
+          episodes=99)),
     ("t08", "steady", "average at everything",
      dict(lag=(0.14, 0.42, 0.44), look=2, watch=1, dodge="down", situational=True,
-          hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.01, slip=0.01,
-          episodes=80)),
+          hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.025, slip=0.01,
+          episodes=70)),
     ("t09", "reckless", "looks only at the cells next to the frog, plays many short games",
      dict(lag=(0.35, 0.3, 0.35), look=1, watch=1, dodge="dash", situational=True,
           hesitate=0.35, pause=5.0, wander=0.3, walk=3.0, lapse=0.02, slip=0.01, eager=0.1,
-          episodes=139)),
+          episodes=121)),
     ("t10", "slow", "slow reactions, compensates by looking far ahead",
      dict(lag=(0.13, 0.4, 0.47), look=3, watch=2, dodge="down", situational=True,
           hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.01, slip=0.01,
-          episodes=69)),
+          episodes=60)),
     ("t11", "edgy", "ignores the screen edges, runs ahead of cars",
      dict(lag=(0.17, 0.4, 0.43), look=2, watch=1, dodge="run", edge_aware=False,
           situational=True, hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01,
-          slip=0.01, episodes=96)),
+          slip=0.01, episodes=84)),
     ("t12", "distracted", "takes long breaks anywhere on a bank, mis-presses keys",
      dict(lag=(0.36, 0.42, 0.22), look=2, watch=2, dodge="down", trust=False, hesitate=0.15,
-          pause=6.0, wander=0.2, walk=3.0, lapse=0.01, slip=0.03, episodes=51)),
+          pause=6.0, wander=0.2, walk=3.0, lapse=0.01, slip=0.03, episodes=44)),
     ("t13", "impatient", "goes up before looking properly, double presses",
      dict(lag=(0.3, 0.35, 0.35), look=2, watch=1, dodge="dash", situational=True,
           hesitate=0.35, pause=5.0, wander=0.3, walk=3.0, lapse=0.03, slip=0.01, eager=0.15,
-          episodes=123)),
+          episodes=107)),
     ("t14", "anticipator", "has learnt its delay: acts on where the cars will be",
      dict(lag=(0.3, 0.35, 0.35), anticipate=1, look=2, watch=1, dodge="down",
           situational=True, hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.01,
-          slip=0.01, episodes=77)),
+          slip=0.01, episodes=67)),
 )
 
 

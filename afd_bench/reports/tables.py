@@ -363,12 +363,17 @@ def format_comparison(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _selection_by_seed(runs: Sequence[Any]) -> dict[str, dict[int, list[str]]]:
-    """For each selector: its feature selection per seed (AfD runs only, first ok run)."""
+    """For each method: its feature selection per seed (AfD runs only, first ok run).
+
+    Methods are named by their suite label, or by the selector when unlabelled, so two rows
+    with the same selector and different parameters stay apart.
+    """
     out: dict[str, dict[int, list[str]]] = defaultdict(dict)
     for r in runs:
         if r.status != "ok" or row_kind(r.spec) != "afd":
             continue
-        out[r.spec.selector].setdefault(int(r.spec.seed), list(r.selected_features or []))
+        method = getattr(r.spec, "label", None) or r.spec.selector
+        out[method].setdefault(int(r.spec.seed), list(r.selected_features or []))
     return {k: out[k] for k in sorted(out)}
 
 

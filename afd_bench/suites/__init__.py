@@ -373,7 +373,8 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
     Each distinct selector and solver (with its parameters) is constructed once, as are
     ``Budget`` and ``EvalSettings``; domains are looked up by name.
     """
-    from afd_bench.plugins import load_plugins
+    from afd_bench.errors import InputError, UnknownPluginError
+    from afd_bench.plugins import build, load_plugins
     from afd_bench.solvers.base import Budget, EvalSettings
 
     plugins = load_plugins()
@@ -383,13 +384,16 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
         plugins.domains.get(spec.domain)
         for kind, name, params in (("selector", spec.selector, spec.selector_params),
                                    ("solver", spec.solver, spec.solver_params)):
-            cls = plugins.registry(kind).get(name)
             key = repr((kind, name, sorted(params.items())))
             if key in seen:
                 continue
             seen.add(key)
-            try:
-                cls(**params)
+            try:  # build() also takes "prefix:argument" specs such as sklearn:<path>
+                build(kind, name, params)
+            except InputError as exc:
+                if isinstance(exc, UnknownPluginError):
+                    raise
+                raise SpecError(f"{where}: {exc}") from None
             except (TypeError, ValueError) as exc:
                 raise SpecError(f"{where}: bad parameters for {kind} {name!r}: {exc}") from None
         for cls, values, label in ((Budget, spec.budget, "budget"),
