@@ -1,4 +1,4 @@
-"""l1, mutual-info, mrmr and the scikit-learn adapter on data whose answer is known."""
+"""mutual-info, mrmr and the scikit-learn adapter on data whose answer is known (l1: test_l1)."""
 
 import numpy as np
 import pytest
@@ -9,7 +9,6 @@ from afd_bench.selectors.information import (
     mutual_information,
     symmetric_uncertainty,
 )
-from afd_bench.selectors.l1 import L1Selector
 from afd_bench.selectors.mrmr import MRMRSelector
 from afd_bench.selectors.mutual_info import MutualInfoSelector
 from afd_bench.selectors.sklearn import MlxtendSFS, SklearnSelector
@@ -67,20 +66,10 @@ def test_mutual_info_is_not_redundancy_aware():
     assert {0, 1} <= chosen
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_l1_finds_relevant_and_chooses_c(seed):
-    X, y, ep = two_feature_problem(seed, copy=False)
-    sel = L1Selector(random_state=0).fit(X, y, episodes=ep)
-    assert selected(sel) == {0, 1}
-    path = sel.trace_["path"]
-    assert path[0]["n_kept"] <= path[-1]["n_kept"]  # weaker penalty keeps at least as many
-    assert sel.C_ in [e["C"] for e in path]
-
-
 def test_constant_action_keeps_one_feature():
     X, _, ep = two_feature_problem(0)
     y = np.zeros(len(X), dtype=int)
-    for cls in (MutualInfoSelector, MRMRSelector, L1Selector):
+    for cls in (MutualInfoSelector, MRMRSelector):
         assert cls().fit(X, y, episodes=ep).get_support().sum() == 1
 
 

@@ -8,41 +8,50 @@ C is the one with the fewest kept features whose relative accuracy (gain over th
 classifier) is within ``tol`` of the best C's.  The path stops early once the best gain has
 not grown by more than ``tol`` over ``patience`` successive values of C (weaker penalties then
 only add features).  Nothing is tuned per domain.
+
+The objective is scikit-learn's ``LogisticRegression(l1_ratio=1.0)`` one; it is minimised by
+the working-set solver of :mod:`afd_bench.selectors.sparse_logistic` (deterministic, warm-
+started along the path).  The full-data fits, which decide the kept features, are solved to
+``solver_tol`` (optimality conditions met within that fraction of the penalty); the
+cross-validation fits, of which only the test accuracy is used, to the looser
+``cv_solver_tol``.  The chosen C is refitted to ``solver_tol / 10`` before its features are
+read off.
 """
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import OneHotEncoder
 from sklearn.svm import l1_min_c
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.selectors.base import DemoSelector, cv_groups
 from afd_bench.selectors.scoring import grouped_folds, majority_accuracy, within
+from afd_bench.selectors.sparse_logistic import Design, fit_l1_multinomial
 
 
 class L1Selector(DemoSelector):
-    """Sparse multinomial logistic regression; C picked by the sparsest-within-tolerance rule."""
+    """Sparse multinomial logistic regression; C picked by the sparsest-within-tolerance rule.
+
+    ``max_iter`` caps the solver's iterations per working set; ``random_state`` is accepted
+    for a uniform interface (the solver draws no random numbers).  Fitted: ``C_``, ``coef_``
+    and ``intercept_`` at that C (actions x one-hot columns), ``n_iter_``, ``trace_``.
+    """
 
     name = "l1"
 
     def __init__(self, *, tol: float = 0.02, cv: int = 5, n_cs: int = 8, c_range: float = 3.0,
-                 max_iter: int = 300, patience: int = 2, random_state: int | None = None):
+                 max_iter: int = 1000, patience: int = 2, solver_tol: float = 1e-2,
+                 cv_solver_tol: float = 0.2, random_state: int | None = None):
         self.tol = tol
         self.cv = cv
         self.n_cs = n_cs
         self.c_range = c_range
         self.max_iter = max_iter
         self.patience = patience
+        self.solver_tol = solver_tol
+        self.cv_solver_tol = cv_solver_tol
         self.random_state = random_state
-
-    def _model(self, C: float) -> LogisticRegression:
-        return LogisticRegression(C=C, l1_ratio=1.0, solver="saga", max_iter=self.max_iter,
-                                  tol=1e-3, random_state=self.random_state, warm_start=True)
 
     def _plateaued(self, path: list[dict], base: float) -> bool:
         """Whether the best gain has not grown beyond ``tol`` over the last ``patience`` C's.
@@ -57,12 +66,25 @@ class L1Selector(DemoSelector):
 
     @staticmethod
     def _kept(coef: np.ndarray, owner: np.ndarray, p: int) -> np.ndarray:
-        used = np.abs(coef).max(axis=0) > 0
+        """Features with a non-zero coefficient; ``coef`` is (one-hot columns x classes)."""
         mask = np.zeros(p, dtype=bool)
-        mask[owner[used]] = True
+        mask[owner[np.abs(coef).max(axis=1) > 0]] = True
         return mask
 
+    def _check_params(self) -> None:
+        for label in ("solver_tol", "cv_solver_tol"):
+            if not getattr(self, label) > 0:
+                raise ValueError(f"{label} must be strictly positive, got {getattr(self, label)}")
+        if int(self.n_cs) < 1:
+            raise ValueError(f"n_cs must be at least 1, got {self.n_cs}")
+
+    def _solve(self, data, C, previous, tol):
+        return fit_l1_multinomial(data, C, None if previous is None else previous.coef,
+                                  None if previous is None else previous.intercept, tol=tol,
+                                  max_iter=int(self.max_iter))
+
     def _select(self, X, y, groups, episodes):
+        self._check_params()
         p = X.shape[1]
         enc = OneHotEncoder(categories=[np.arange(int(c) + 1) for c in X.max(axis=0)],
                             handle_unknown="ignore")
@@ -75,38 +97,46 @@ class L1Selector(DemoSelector):
         base = majority_accuracy(y, folds)
         c0 = l1_min_c(Z, y, loss="log")
         cs = c0 * np.logspace(0.1, self.c_range, int(self.n_cs))
+        full = Design(Z, np.unique(y, return_inverse=True)[1], len(np.unique(y)))
+        # each fold fits the actions present in its training part, as scikit-learn does
+        parts = []
+        for train, test in folds:
+            labels, codes = np.unique(y[train], return_inverse=True)
+            parts.append((Design(Z[train], codes, len(labels)), labels, Z[test], y[test]))
+        fold_fits = [None] * len(parts)
+        fit = None
         path = []
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
+        for C in cs:
             # warm starts along the path: each C starts from the previous C's solution
-            fold_models = [self._model(cs[0]) for _ in folds]
-            full = self._model(cs[0])
-            for C in cs:
-                hits = 0
-                for (train, test), model in zip(folds, fold_models, strict=True):
-                    model.set_params(C=C)
-                    model.fit(Z[train], y[train])
-                    hits += int(np.count_nonzero(model.predict(Z[test]) == y[test]))
-                acc = hits / len(y)
-                full.set_params(C=C)
-                full.fit(Z, y)
-                kept = self._kept(full.coef_, owner, p)
-                path.append({"C": float(C), "accuracy": acc, "n_kept": int(kept.sum()),
-                             "kept": np.flatnonzero(kept).tolist(),
-                             "n_iter": int(np.max(full.n_iter_))})
-                if self._plateaued(path, base):
-                    break
+            fit = self._solve(full, C, fit, self.solver_tol)
+            hits = 0
+            for i, (data, labels, Z_test, y_test) in enumerate(parts):
+                fold_fits[i] = self._solve(data, C, fold_fits[i], self.cv_solver_tol)
+                hits += int(np.count_nonzero(labels[fold_fits[i].predict(Z_test)] == y_test))
+            kept = self._kept(fit.coef, owner, p)
+            path.append({"C": float(C), "accuracy": hits / len(y), "n_kept": int(kept.sum()),
+                         "kept": np.flatnonzero(kept).tolist(), "n_iter": fit.n_iter,
+                         "solution": fit})
+            if self._plateaued(path, base):
+                break
         best_gain = max(e["accuracy"] for e in path) - base
         ok = [e for e in path if within(e["accuracy"] - base, best_gain, self.tol)
               and e["n_kept"] > 0]
         chosen = min(ok or path, key=lambda e: (e["n_kept"], -e["accuracy"]))
+        refit = self._solve(full, chosen["C"], chosen["solution"], self.solver_tol / 10)
+        kept = self._kept(refit.coef, owner, p)
+        chosen.update(n_kept=int(kept.sum()), kept=np.flatnonzero(kept).tolist(),
+                      n_iter=chosen["n_iter"] + refit.n_iter)
+        for e in path:
+            del e["solution"]
         self.C_ = chosen["C"]
         self.n_iter_ = chosen["n_iter"]
+        # scikit-learn's layout: (actions x one-hot columns), columns as in ``OneHotEncoder``
+        self.coef_, self.intercept_ = refit.coef.T, refit.intercept
         self.trace_ = {"majority_accuracy": base, "path": path, "chosen_C": chosen["C"]}
-        mask = np.zeros(p, dtype=bool)
-        mask[chosen["kept"]] = True
+        mask = kept
         if not mask.any():  # even the weakest penalty kept nothing: keep the strongest column
-            mask[owner[int(np.argmax(np.abs(full.coef_).sum(axis=0)))]] = True
+            mask[owner[int(np.argmax(np.abs(fit.coef).sum(axis=1)))]] = True
         return mask
 
 
