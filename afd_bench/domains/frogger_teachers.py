@@ -260,7 +260,7 @@ class FroggerPlayer(TeacherAgent):
             return LEFT if cell(-_STONE_VIEW, -1) == GOOD else RIGHT
         at_edge = col == 0 or col == COLS - 1
         if m.track:  # the cars beside the frog are watched as they come, without delay
-            threat = self._threatened(self.now)
+            threat = self._threatened(view if self.now is None else self.now)
         else:
             threat = any(cell(0, -k) == CAR_R or cell(0, k) == CAR_L
                          for k in range(1, m.watch + 1))
