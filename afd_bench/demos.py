@@ -110,7 +110,7 @@ class Demonstrations:
         idle = t["action"].to_numpy() == idle_action
         same_state = np.concatenate([[False], (feats[1:] == feats[:-1]).all(axis=1)])
         redundant = idle & same_ep & same_state
-        if keep is not None:
+        if keep is not None and idle.any():
             # position of each idle sample in its run: count since the last run start
             starts = idle & ~(same_ep & np.concatenate([[False], idle[:-1]]))
             run_id = np.cumsum(starts)

@@ -125,6 +125,8 @@ def test_drop_idle_with_keep_cuts_long_pauses_to_their_first_samples():
                                       ("a", 0, 5), ("a", 0, 8), ("a", 1, 0), ("a", 1, 1),
                                       ("b", 1, 0)]
     assert len(demos.drop_idle(idle, keep=1)) == 6
+    busy = _demos([("a", 0, 0, 1, 0, 1, 0.0), ("a", 0, 1, 1, 0, 1, 0.0)])
+    assert len(busy.drop_idle(idle, keep=2)) == 2  # no idle sample at all
     with pytest.raises(ValueError, match="keep must be None or an integer >= 1"):
         demos.drop_idle(idle, keep=0)
 
