@@ -316,12 +316,8 @@ def cmd_select(args: argparse.Namespace) -> int:
     except TypeError as exc:
         raise InputError(f"bad parameters for selector {args.selector!r}: {exc}") from None
     demos = read_demos(args.demos)
-    idle = keep = None
-    if demos.domain in plugins.domains:
-        domain_cls = plugins.domains.get(demos.domain)
-        idle = getattr(domain_cls, "idle_action", None)
-        keep = getattr(domain_cls, "idle_keep", None)
-    demos = demos.successful().drop_idle(idle, keep)
+    known = demos.domain in plugins.domains
+    demos = demos.filtered_for(plugins.domains.get(demos.domain) if known else None)
     if len(demos) == 0:
         raise InputError(f"{args.demos}: no samples left after keeping successful episodes")
     selector = _with_random_state(selector, np.random.SeedSequence(args.seed))

@@ -119,6 +119,15 @@ class Demonstrations:
             redundant |= idle & (pos > keep)
         return self.with_table(t[~redundant])
 
+    def filtered_for(self, domain: Any) -> Demonstrations:
+        """Filter as the paper did: successful episodes, then no redundant idle samples.
+
+        ``domain`` (a class, an instance or None) says what is idle: ``idle_action`` and
+        ``idle_keep`` (see ``drop_idle``).
+        """
+        return self.successful().drop_idle(getattr(domain, "idle_action", None),
+                                           getattr(domain, "idle_keep", None))
+
     def select_teachers(self, names: Sequence[str]) -> Demonstrations:
         return self.with_table(self.table[self.table["teacher"].astype(str).isin(list(names))])
 

@@ -170,8 +170,7 @@ def resolve_demos(spec: RunSpec, env: Any) -> Demonstrations | None:
             raise SpecError(f"unknown demo set {demos_spec!r}{did_you_mean(demos_spec, names)}"
                             f" Use all, best, first:K, a teacher name ({', '.join(names)}) "
                             "or a .csv/.parquet file.")
-    demos = demos.successful().drop_idle(getattr(env, "idle_action", None),
-                                         getattr(env, "idle_keep", None))
+    demos = demos.filtered_for(env)
     if len(demos) == 0:
         raise SpecError(f"demo set {demos_spec!r} of {spec.domain!r} has no samples left "
                         "after keeping successful episodes")

@@ -352,9 +352,8 @@ def test_demo_sets_come_near_the_papers_sizes():
     raw = record_demos(Frogger, env.teachers(), None, np.random.SeedSequence(0))
     games = raw.table.groupby("teacher")["episode"].nunique()
     assert games.to_dict() == {t.name: t.params["episodes"] for t in env.teachers()}
-    assert len(raw.successful().drop_idle(env.idle_action)) > 1.6 * len(
-        raw.successful().drop_idle(env.idle_action, env.idle_keep))  # pauses are cut
-    demos = raw.successful().drop_idle(env.idle_action, env.idle_keep)
+    demos = raw.filtered_for(env)
+    assert len(raw.successful().drop_idle(env.idle_action)) > 1.6 * len(demos)  # pauses cut
     per = demos.table.groupby("teacher").agg(n=("episode", "nunique"), k=("step", "size"))
     # the paper: 464 demonstrations, 17,221 samples; 33.1 (sd 9.3) and 1,230 (sd 274) each.
     # Ours have as many games but shorter ones: about 10,500 samples (module docstring).

@@ -5,25 +5,13 @@ import warnings
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from selection_problems import two_feature_problem
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import OneHotEncoder
 
 from afd_bench.selectors.l1 import L1Selector
 from afd_bench.selectors.sparse_logistic import Design, fit_l1_multinomial, objective
-
-
-def two_feature_problem(seed=0, n=2400, p=8, copy=True):
-    """Action = f(x0, x1) with 5% noise; x5 is an exact copy of x0 when ``copy``."""
-    rng = np.random.default_rng(seed)
-    X = rng.integers(0, 4, (n, p))
-    if copy:
-        X[:, 5] = X[:, 0]
-    y = (X[:, 0] > 1).astype(int) * 2 + (X[:, 1] > 1)
-    noise = rng.random(n) < 0.05
-    y[noise] = rng.integers(0, 4, noise.sum())
-    episodes = np.arange(n) // 40
-    return X, y, episodes
 
 
 def softmax_problem(seed=0, n=400):

@@ -190,11 +190,9 @@ class FroggerPlayer(TeacherAgent):
         self.walk = 0
         self.walk_dir = LEFT
         self._lag_cdf = np.cumsum(model.lag)
-        self.now: np.ndarray | None = None
 
     def act(self, obs: np.ndarray) -> int:
         self.history.append(obs)
-        self.now = obs
         t = len(self.history) - 1
         m, rng = self.m, self.rng
         if self.pause > 0:
@@ -259,11 +257,8 @@ class FroggerPlayer(TeacherAgent):
         if m.align == "start" and row == START_ROW and cell(-_STONE_VIEW, 0) != GOOD:
             return LEFT if cell(-_STONE_VIEW, -1) == GOOD else RIGHT
         at_edge = col == 0 or col == COLS - 1
-        if m.track:  # the cars beside the frog are watched as they come, without delay
-            threat = self._threatened(view if self.now is None else self.now)
-        else:
-            threat = any(cell(0, -k) == CAR_R or cell(0, k) == CAR_L
-                         for k in range(1, m.watch + 1))
+        # with ``track`` the cars beside the frog are watched as they come, without delay
+        threat = self._threatened(self.history[-1] if m.track and self.history else view)
         if self._up_clear(cell) and not (m.edge_aware and at_edge):
             return UP
         if threat:

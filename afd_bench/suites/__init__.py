@@ -390,9 +390,9 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
             seen.add(key)
             try:  # build() also takes "prefix:argument" specs such as sklearn:<path>
                 build(kind, name, params)
+            except UnknownPluginError:
+                raise
             except InputError as exc:
-                if isinstance(exc, UnknownPluginError):
-                    raise
                 raise SpecError(f"{where}: {exc}") from None
             except (TypeError, ValueError) as exc:
                 raise SpecError(f"{where}: bad parameters for {kind} {name!r}: {exc}") from None
