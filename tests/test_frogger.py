@@ -311,6 +311,22 @@ def test_a_tracking_teacher_sees_a_car_beside_the_frog_without_delay():
     assert play(pausing=True, track=False) == ([STAY, STAY], "car")
 
 
+@pytest.mark.parametrize("direction, car, escape", [("R", 1, RIGHT), ("L", 7, LEFT)])
+def test_a_runner_runs_ahead_of_the_car_it_tracks(direction, car, escape):
+    # lane 3 is full above the frog, so it waits in lane 4; a car comes at it along lane 4
+    # and is beside it at step 2.  Two steps late on the rest of the screen, the runner's
+    # screen still shows that car three cells away, yet it runs away from the car it tracks,
+    # on either side (it once ran into a car coming from the right)
+    env, obs = start((4, 4), {3: ("L", [3, 4, 5, 6, 7]), 4: (direction, [car])})
+    player = FT.FroggerPlayer(FT.HumanModel(lag=(0, 0, 1), dodge="run", **QUIET),
+                              np.random.default_rng(0))
+    actions, done = [], False
+    for _ in range(3):
+        actions.append(player.act(obs))
+        obs, _, done, _, _ = env.step(actions[-1])
+    assert actions == [STAY, STAY, escape] and not done
+
+
 def test_extrapolating_moves_the_cars_not_the_frog():
     _, obs = start((7, 4), {6: ("R", [2]), 3: ("L", [0])})
     ahead = FT.extrapolate(obs, 2)

@@ -10,14 +10,16 @@ Reaction latency (``lag``, ``anticipate``, ``trust``, ``track``)
     probabilities (a reaction time of ~0.25 s is ~1.75 steps at 7 steps/s).  Only the car
     coming at the frog along its own lane is seen at once (``track``, on for every teacher):
     people follow the moving thing next to their character, and a car beside the frog ends a
-    pause.  Without it a lagging player never survives a car in its lane, so the successful
-    games would show no reaction to the cells beside the frog at all.  Most players
-    know where their own key presses have put the frog and only see the traffic late
-    (``trust``); a player with ``trust=False`` waits after each move until the screen it is
-    looking at shows where the frog went.  A player who has learnt its delay anticipates: it
-    moves the cars of the stale screen ``anticipate`` steps ahead in its head; when the actual
-    lag differs, it acts on a screen one step too old or one step too new -- both kill.
-    With probability ``eager`` a move is followed at once by the same key (a double press).
+    pause.  The frog's own lane is read on that screen too, so a runner runs away from the car
+    it sees coming, and into a free cell.  Without it a lagging player never survives a car in
+    its lane, so the successful games would show no reaction to the cells beside the frog at
+    all.  Most players know where their own key presses have put the frog and only see the
+    traffic late (``trust``); a player with ``trust=False`` waits after each move until the
+    screen it is looking at shows where the frog went.  A player who has learnt its delay
+    anticipates: it moves the cars of the stale screen ``anticipate`` steps ahead in its head;
+    when the actual lag differs, it acts on a screen one step too old or one step too new --
+    both kill.  With probability ``eager`` a move is followed at once by the same key (a
+    double press).
 Hesitation (``hesitate``, ``pause``, ``freeze``, ``situational``)
     The player stops to think or takes a small break: a run of idle ``stay`` samples of mean
     length ``pause``.  A ``situational`` player hesitates on a bank just before stepping onto
@@ -49,14 +51,14 @@ along the rows where a teacher looks further or watches its lane; the row the fr
 
 Calibration (measured; ``t01`` is the careful best player):
 
-- success over 2,000 games each: t01 53%, the others 34-47% (the paper: 31-55%);
+- success over 2,000 games each: t01 55%, the others 34-53% (the paper: 31-55%);
 - demo sets after ``successful()`` and ``drop_idle`` with ``Frogger.idle_keep = 2`` (runs of
   idle samples cut to their first two, the paper's "redundant samples caused by the player not
-  pressing keys while thinking or taking a small break"), seeds 0-3: all teachers 448-470
-  demonstrations and 9,965-10,679 samples -- the paper: 464 and 17,221, so our games are
-  shorter (about 22 samples each against the paper's 37); per teacher sd 11 demonstrations
-  and 130-220 samples (the paper 9.3 and 274).  The measured best teacher is t01 in half of
-  the seeds (24-28 demonstrations, 1,000-1,250 samples; the paper 24 and 1,252); the others'
+  pressing keys while thinking or taking a small break"), seeds 0-3: all teachers 461-492
+  demonstrations and 10,400-11,150 samples -- the paper: 464 and 17,221, so our games are
+  shorter (about 23 samples each against the paper's 37); per teacher sd 12-13 demonstrations
+  and 150-230 samples (the paper 9.3 and 274).  The measured best teacher is t01 in half of
+  the seeds (24-28 demonstrations, 1,040-1,250 samples; the paper 24 and 1,252); the others'
   rates are within its sampling noise over a 40-game session;
 - see the README for direct LfD, AfD and the selectors' choices on these sets.
 """
@@ -257,12 +259,13 @@ class FroggerPlayer(TeacherAgent):
         if m.align == "start" and row == START_ROW and cell(-_STONE_VIEW, 0) != GOOD:
             return LEFT if cell(-_STONE_VIEW, -1) == GOOD else RIGHT
         at_edge = col == 0 or col == COLS - 1
-        # with ``track`` the cars beside the frog are watched as they come, without delay
-        threat = self._threatened(self.history[-1] if m.track and self.history else view)
+        # with ``track`` the frog's own lane is watched as the cars come, without delay
+        lane = self.history[-1] if m.track and self.history else view
+        side = self._threat_side(lane)
         if self._up_clear(cell) and not (m.edge_aware and at_edge):
             return UP
-        if threat:
-            return self._dodge(cell, left, right, up)
+        if side:
+            return self._dodge(side, lane, up)
         if m.edge_aware and at_edge:
             if col == 0 and right == GOOD:
                 return RIGHT
@@ -272,12 +275,21 @@ class FroggerPlayer(TeacherAgent):
             return self._walk(left, right)  # fidgets while waiting for a gap
         return STAY
 
+    def _threat_side(self, obs: np.ndarray) -> int:
+        """The side of the nearest car coming at the frog within ``watch`` cells of its lane.
+
+        -1: on the left, +1: on the right, 0: none.
+        """
+        for k in range(1, self.m.watch + 1):
+            if _lane_cell(obs, -k) == CAR_R:
+                return -1
+            if _lane_cell(obs, k) == CAR_L:
+                return 1
+        return 0
+
     def _threatened(self, obs: np.ndarray) -> bool:
         """Whether a car in the frog's lane is within ``watch`` cells and coming at it."""
-        def near(dc: int) -> int:
-            i = INDEX.get((0, dc))
-            return EMPTY if i is None else int(obs[i])
-        return any(near(-k) == CAR_R or near(k) == CAR_L for k in range(1, self.m.watch + 1))
+        return self._threat_side(obs) != 0
 
     def _walk(self, left: int, right: int) -> int:
         """One step of an aimless sideways walk on a bank (turning at the screen edge)."""
@@ -298,16 +310,19 @@ class FroggerPlayer(TeacherAgent):
                 return False
         return True
 
-    def _dodge(self, cell: Any, left: int, right: int, up: int) -> int:
+    def _dodge(self, side: int, lane: np.ndarray, up: int) -> int:
+        """Get out of the way of the car coming from ``side``, read on the ``lane`` screen."""
         if self.m.dodge == "dash" and up == GOOD:
             return UP
-        if self.m.dodge == "run":
-            if cell(0, 1) == CAR_L or any(cell(0, k) == CAR_L for k in range(2, self.m.watch + 1)):
-                if left == GOOD:
-                    return LEFT
-            elif right == GOOD:
-                return RIGHT
+        if self.m.dodge == "run" and _lane_cell(lane, -side) == GOOD:
+            return LEFT if side > 0 else RIGHT  # run ahead of the car
         return DOWN
+
+
+def _lane_cell(obs: np.ndarray, dc: int) -> int:
+    """The cell ``dc`` columns right of the frog (left if negative) on ``obs``."""
+    i = INDEX.get((0, dc))
+    return EMPTY if i is None else int(obs[i])
 
 
 #: the fourteen teachers: (name, skill, style, HumanModel fields)
