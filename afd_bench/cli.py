@@ -390,7 +390,9 @@ def _outcome(result: Any) -> str:
     if m.get("episodes"):
         text += f" after {m['episodes']} episodes"
     n = m.get("n_selected")
-    return f"{text}, {n} feature{'' if n == 1 else 's'}, {m.get('wall_seconds', 0.0):.1f} s"
+    text += f", {n} feature{'' if n == 1 else 's'}, {m.get('wall_seconds', 0.0):.1f} s"
+    w = len(m.get("selector_warnings") or ())
+    return text + (f" ({w} selector warning{'' if w == 1 else 's'}, see the report)" if w else "")
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

@@ -62,6 +62,14 @@ class RunTimeout(AfdBenchError):
     """A run exceeded its wall-clock budget; stored with status ``timeout``."""
 
 
+class SelectionWarning(UserWarning):
+    """A selector's choice rests on weak evidence (e.g. the trees learn nothing).
+
+    Runs record every warning a selector emits (``metrics["selector_warnings"]``); the CLI
+    counts them and the report lists them.
+    """
+
+
 def did_you_mean(name: str, options: Iterable[str]) -> str:
     """Return ``"; did you mean 'x'?"`` for the closest option, or an empty string."""
     close = difflib.get_close_matches(name, list(options), n=1)

@@ -14,6 +14,7 @@ import hashlib
 import json
 import time
 import traceback
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -205,10 +206,14 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
     names = list(env.feature_names)
     t_sel = time.perf_counter()
     trace = None
+    selector_warnings: list[str] = []
     if solver.uses_features and demos is not None:
         selector = _with_random_state(selector, ss)
-        selector.fit(demos.features_frame, demos.y, groups=demos.teachers,
-                     episodes=demos.episode_ids)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            selector.fit(demos.features_frame, demos.y, groups=demos.teachers,
+                         episodes=demos.episode_ids)
+        selector_warnings = _warning_lines(caught)
         mask = np.asarray(selector.get_support(), dtype=bool)
         features: tuple[int, ...] | None = tuple(int(i) for i in np.flatnonzero(mask))
         trace = getattr(selector, "trace_", None)
@@ -251,6 +256,7 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
         "n_demo_samples": 0 if demos is None else len(demos),
         "n_demo_episodes": 0 if demos is None else demos.n_episodes,
         "key_features_kept": (sorted(key & set(selected)) if key else None),
+        "selector_warnings": selector_warnings,
         "policy_score": policy_score,
     }
     return RunResult(spec=spec, status="ok", metrics=metrics, selected_features=selected,
@@ -261,6 +267,26 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
                                         if demos is not None and "best_teacher" in demos.info
                                         else {})}),
                      provenance=provenance(spec))
+
+
+#: library deprecation notices are for developers, not for the reader of a run
+_QUIET_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, FutureWarning)
+MAX_WARNINGS = 10
+
+
+def _warning_lines(caught: list[warnings.WarningMessage]) -> list[str]:
+    """The distinct warnings a selector emitted, one line each (``Category: message``)."""
+    lines: list[str] = []
+    for w in caught:
+        if issubclass(w.category, _QUIET_WARNINGS):
+            continue
+        text = (str(w.message).strip().splitlines() or [""])[0]
+        line = f"{w.category.__name__}: {text}"
+        if line not in lines:
+            lines.append(line)
+    if len(lines) > MAX_WARNINGS:
+        lines = [*lines[:MAX_WARNINGS], f"(and {len(lines) - MAX_WARNINGS} more)"]
+    return lines
 
 
 def _teachers_of(env: Any, demos: Demonstrations | None) -> list[Any]:

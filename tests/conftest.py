@@ -8,7 +8,8 @@ manager through ``load_plugins(extra=[...])``; process-pool workers import it ag
 - domain ``toy-line``: walk right along 5 cells to the goal (+1); a random ``noise`` feature
   the teacher ignores.  Teachers ``steady`` (always right) and ``wobbly`` (right 70%).
 - selector ``toy-pick``: keeps the features listed in ``keep`` (default ``pos``) and records a
-  trace; ``fail=True`` raises inside ``fit``.
+  trace; ``fail=True`` raises inside ``fit``; ``warn="text"`` emits a ``SelectionWarning``
+  (and a ``DeprecationWarning``, which runs leave out).
 - solver ``toy-q``: epsilon-greedy Q-learning in the selected features, reporting through the
   shared ``train_loop``; ``fail=True`` raises.  Every call of ``learn`` is counted in
   ``LEARN_CALLS``; when ``INTERRUPT_AT[0]`` equals the call number it raises
@@ -18,12 +19,14 @@ manager through ``load_plugins(extra=[...])``; process-pool workers import it ag
 from __future__ import annotations
 
 import sys
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from afd_bench.domains.base import Domain, Teacher, TeacherAgent
+from afd_bench.errors import SelectionWarning
 from afd_bench.evaluation import train_loop
 from afd_bench.hookspecs import hookimpl
 from afd_bench.plugins import load_plugins, reset_plugins
@@ -96,14 +99,19 @@ class ToyPick(DemoSelector):
 
     name = "toy-pick"
 
-    def __init__(self, keep=("pos",), fail=False, random_state=None):
+    def __init__(self, keep=("pos",), fail=False, warn=None, random_state=None):
         self.keep = keep
         self.fail = fail
+        self.warn = warn
         self.random_state = random_state
 
     def _select(self, X, y, groups, episodes):
         if self.fail:
             raise RuntimeError("toy-pick failed on purpose")
+        if self.warn:
+            for _ in range(2):  # the same warning twice is recorded once
+                warnings.warn(self.warn, SelectionWarning, stacklevel=2)
+            warnings.warn("an old API", DeprecationWarning, stacklevel=2)
         names = getattr(self, "feature_names_in_", None)
         names = list(ToyLine.feature_names) if names is None else list(names)
         self.trace_ = [{"step": 1, "kept": list(self.keep), "random_state": self.random_state}]

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from sklearn.tree import DecisionTreeClassifier
 
+from afd_bench.errors import SelectionWarning
 from afd_bench.selectors import c45_greedy as cg
 from afd_bench.selectors.base import DemoSelector
 from afd_bench.selectors.c45_greedy import C45Greedy
@@ -78,7 +79,8 @@ def test_nothing_learnable_keeps_every_feature():
     rng = np.random.default_rng(2)
     X = rng.integers(0, 3, size=(400, 5))
     y = rng.integers(0, 2, size=400)  # actions independent of the state
-    sel = C45Greedy().fit(X, y, episodes=np.arange(400) // 20)
+    with pytest.warns(SelectionWarning, match="no better than the most frequent action"):
+        sel = C45Greedy().fit(X, y, episodes=np.arange(400) // 20)
     assert sel.get_support().all()
     assert "majority" in sel.trace_[0]["note"]
 

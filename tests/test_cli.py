@@ -194,6 +194,28 @@ def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     assert_one_line_error(err, "no afd-bench results here")
 
 
+def test_selector_warnings_reach_the_progress_line_and_the_report(toy_plugin, tmp_path,
+                                                                  capsys):
+    text = conftest.TOY_SUITE.replace('selector = "toy-pick"', 'selector = "toy-pick"\n'
+                                      'selector_params = { warn = "weak <b>evidence</b>" }')
+    assert text != conftest.TOY_SUITE
+    suite = tmp_path / "warn.toml"
+    suite.write_text(text)
+    out_dir = tmp_path / "out"
+    code, out, err = run_cli(capsys, "compare", "--jobs", "1", suite, "-o", out_dir)
+    assert code == 0
+    assert "(1 selector warning, see the report)" in err
+    with Store(out_dir) as store:
+        warned = [r for r in store.results(status="ok") if r.spec.selector == "toy-pick"]
+    assert warned and all(r.metrics["selector_warnings"]
+                          == ["SelectionWarning: weak <b>evidence</b>"] for r in warned)
+    html = (out_dir / "report.html").read_text()
+    assert "Selector warnings in this section" in html
+    assert "weak &lt;b&gt;evidence&lt;/b&gt;" in html and "<b>evidence" not in html
+    code, out, _ = run_cli(capsys, "report", out_dir, "--format", "md")
+    assert code == 0 and "### Selector warnings" in out and "an old API" not in out
+
+
 def test_interrupted_compare_resumes(toy_plugin, toy_suite, tmp_path, capsys):
     out_dir = tmp_path / "out"
     conftest.INTERRUPT_AT[0] = 2  # Ctrl-C during the second run

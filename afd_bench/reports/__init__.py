@@ -94,6 +94,10 @@ def render_markdown(results: Sequence[Any], title: str = "afd_bench report") -> 
                 out.append("### Markov break\n")
                 out.append(_md_table(tables.format_markov(markov)))
                 out.append(f"{MARKOV_EXPLANATION}\n")
+        warned = tables.selector_warnings_table(runs)
+        if not warned.empty:
+            out.append("### Selector warnings\n")
+            out.append(_md_table(warned))
     failed = tables.failed_runs_table(results)
     if not failed.empty:
         out.append("## Failed runs\n")

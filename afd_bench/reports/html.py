@@ -158,6 +158,7 @@ def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[s
         "figures": figures,
         "markov": None if markov is None or markov.empty else _table(tables.format_markov(markov)),
         "failed": _table(tables.failed_runs_table(runs)),
+        "warnings": _table(tables.selector_warnings_table(runs)),
     }
 
 

@@ -11,7 +11,8 @@
 - :func:`feature_frequency` — for each selector, in how many seeds it kept each feature;
 - :func:`markov_break_table` — the ``chain`` domain (the paper's Fig. 1): abstraction ×
   solver, how often the optimal policy was learned;
-- :func:`failed_runs_table` — failed and timed-out runs with their one-line errors.
+- :func:`failed_runs_table` — failed and timed-out runs with their one-line errors;
+- :func:`selector_warnings_table` — the warnings selectors emitted in finished runs.
 
 Numeric tables keep numbers (NaN where undefined); formatting is a separate step.
 """
@@ -496,3 +497,15 @@ def failed_runs_table(runs: Iterable[Any]) -> pd.DataFrame:
             for r in runs if r.status != "ok"]
     return pd.DataFrame(rows, columns=["run_id", "method", "domain", "demos", "seed", "status",
                                        "error"])
+
+
+def selector_warnings_table(runs: Iterable[Any]) -> pd.DataFrame:
+    """Finished runs whose selector warned: ``method, domain, demos, seed, warning``.
+
+    One row per warning, so that a choice made on weak evidence is not read as a sound one.
+    """
+    rows = [{"method": run_label(r.spec), "domain": r.spec.domain, "demos": r.spec.demos,
+             "seed": int(r.spec.seed), "warning": str(w)}
+            for r in runs if r.status == "ok"
+            for w in (r.metrics or {}).get("selector_warnings") or ()]
+    return pd.DataFrame(rows, columns=["method", "domain", "demos", "seed", "warning"])

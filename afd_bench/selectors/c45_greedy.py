@@ -36,7 +36,8 @@ predicting each training fold's most frequent action.  Dropping ``g`` from the c
 ``(gain(full) - gain(S - g)) / gain(full)`` against the full set (negative when the drop
 helps).  The best drop is the one leaving the most correct predictions (ties: lowest column
 index); it is made unless one of its costs exceeds its tolerance.  If ``gain(full) <= 0`` the
-trees learn nothing and every feature is kept.  The last feature is never dropped.
+trees learn nothing and every feature is kept, with a ``SelectionWarning``: without a gain
+there is no relative accuracy to judge a drop by.  The last feature is never dropped.
 
 **Fast path** (``fast=True``, tree ``"cart"``).  ``fast=False`` grows every fold tree of every
 candidate from scratch.  The fast path computes, in every round, the *same integers* -- the
@@ -66,6 +67,7 @@ from __future__ import annotations
 
 import inspect
 import time
+import warnings
 from typing import Any
 
 import numpy as np
@@ -74,6 +76,7 @@ from scipy.stats import chi2
 from sklearn.base import clone
 from sklearn.model_selection import GroupKFold
 
+from afd_bench.errors import SelectionWarning
 from afd_bench.hookspecs import hookimpl
 from afd_bench.selectors.base import DemoSelector, cv_groups
 
@@ -539,6 +542,11 @@ class C45Greedy(DemoSelector):
                 "evaluations": n_eval}, cur)
         if full <= majority:
             self.trace_[0]["note"] = "no gain over the majority classifier; nothing dropped"
+            warnings.warn(
+                f"c45-greedy: the trees predict the actions no better than the most frequent "
+                f"action does ({full / n:.1%} against {majority / n:.1%} in cross-validation), "
+                f"so no feature can be judged; all {int(S.sum())} are kept",
+                SelectionWarning, stacklevel=3)
         rnd = 0
         while full > majority and S.sum() > 1:
             rnd += 1
