@@ -10,7 +10,7 @@ import pytest
 from sklearn.tree import DecisionTreeClassifier
 
 from afd_bench.errors import SelectionWarning
-from afd_bench.selectors import c45_greedy as cg
+from afd_bench.selectors import entropy_trees as et
 from afd_bench.selectors.base import DemoSelector
 from afd_bench.selectors.c45_greedy import C45Greedy
 
@@ -174,7 +174,7 @@ def test_fast_path_equals_plain_algorithm(params, seed):
 
 def test_memo_rerank_when_remembered_features_are_gone(monkeypatch):
     """With one feature remembered per node the memo must re-rank; results stay exact."""
-    monkeypatch.setattr(cg, "_TOP", 1)
+    monkeypatch.setattr(et, "_TOP", 1)
     X, y, episodes = random_data(n=400, p=8, key=(0, 5), seed=4, noise=0.4)
     params = {"cv": 4, "split_alpha": None, "min_samples_leaf": 3}
     fast = C45Greedy(fast=True, **params).fit(X, y, episodes=episodes)
@@ -188,17 +188,17 @@ def test_unused_column_does_not_change_the_tree():
     """The invariance the fast path rests on (and which scikit-learn's trees lack)."""
     X, y, episodes = random_data(n=900, p=30, key=(2, 3), seed=5, noise=0.3)
     X = X.astype(np.int32)
-    d = cg._Data(X, y, 3, 8, None, None)
+    d = et.TreeData(X, y, 3, 8, None, None)
     allowed = np.ones(30, dtype=bool)
     d.compact(allowed)
     tr, te = np.arange(600), np.arange(600, 900)
-    correct, used = cg.grow(d, tr, te, allowed)
+    correct, used = et.grow(d, tr, te, allowed)
     unused = np.flatnonzero(~np.isin(np.arange(30), used))
     assert len(unused) and len(used) > 2
     for u in unused:
         fewer = allowed.copy()
         fewer[u] = False
-        again = cg.grow(d, tr, te, fewer)
+        again = et.grow(d, tr, te, fewer)
         assert again[0] == correct and np.array_equal(again[1], used)
 
 
@@ -210,10 +210,10 @@ def test_tree_matches_scikit_learn_without_ties():
     y = (logits + rng.normal(0, 1.5, n) > 1.0).astype(int)
     tr, te = np.arange(3000), np.arange(3000, n)
     for depth, leaf in ((3, 1), (4, 25)):
-        d = cg._Data(X.astype(np.int32), y, 2, leaf, depth, None)
+        d = et.TreeData(X.astype(np.int32), y, 2, leaf, depth, None)
         allowed = np.ones(4, dtype=bool)
         d.compact(allowed)
-        ours = cg.grow(d, tr, te, allowed)[0]
+        ours = et.grow(d, tr, te, allowed)[0]
         skl = DecisionTreeClassifier(criterion="entropy", max_depth=depth,
                                      min_samples_leaf=leaf, random_state=0).fit(X[tr], y[tr])
         assert ours == int(np.count_nonzero(skl.predict(X[te]) == y[te]))
