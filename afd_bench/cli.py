@@ -306,7 +306,7 @@ def cmd_select(args: argparse.Namespace) -> int:
     import numpy as np
 
     from afd_bench.demos import read_demos
-    from afd_bench.experiment import _jsonable, _with_random_state
+    from afd_bench.experiment import _jsonable, _with_random_state, fit_selector
 
     plugins = _plugins()
     cls = plugins.selectors.get(args.selector)
@@ -323,7 +323,7 @@ def cmd_select(args: argparse.Namespace) -> int:
     selector = _with_random_state(selector, np.random.SeedSequence(args.seed))
     t0 = time.perf_counter()
     try:
-        selector.fit(demos.X, demos.y, groups=demos.teachers, episodes=demos.episode_ids)
+        warned = fit_selector(selector, demos)
     except Exception as exc:
         from sklearn.utils._param_validation import InvalidParameterError
 
@@ -337,13 +337,15 @@ def cmd_select(args: argparse.Namespace) -> int:
             "selector": args.selector, "params": _jsonable(params), "demos": str(args.demos),
             "n_samples": len(demos), "n_features": len(demos.feature_names),
             "selected_features": chosen, "n_selected": len(chosen), "seconds": seconds,
-            "trace": _jsonable(getattr(selector, "trace_", None)),
+            "trace": _jsonable(getattr(selector, "trace_", None)), "warnings": warned,
         }, indent=2))
     else:
         for name in chosen:
             print(name)
         print(f"{args.selector} chose {len(chosen)} of {len(demos.feature_names)} features "
               f"from {len(demos)} samples in {seconds:.2f} s", file=sys.stderr)
+    for line in warned:
+        print(f"afd-bench: warning: {line}", file=sys.stderr)
     return 0
 
 

@@ -209,11 +209,7 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
     selector_warnings: list[str] = []
     if solver.uses_features and demos is not None:
         selector = _with_random_state(selector, ss)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            selector.fit(demos.features_frame, demos.y, groups=demos.teachers,
-                         episodes=demos.episode_ids)
-        selector_warnings = _warning_lines(caught)
+        selector_warnings = fit_selector(selector, demos)
         mask = np.asarray(selector.get_support(), dtype=bool)
         features: tuple[int, ...] | None = tuple(int(i) for i in np.flatnonzero(mask))
         trace = getattr(selector, "trace_", None)
@@ -272,6 +268,15 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
 #: library deprecation notices are for developers, not for the reader of a run
 _QUIET_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, FutureWarning)
 MAX_WARNINGS = 10
+
+
+def fit_selector(selector: Any, demos: Demonstrations) -> list[str]:
+    """Fit ``selector`` on ``demos``; return the warnings it emitted (see ``_warning_lines``)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        selector.fit(demos.features_frame, demos.y, groups=demos.teachers,
+                     episodes=demos.episode_ids)
+    return _warning_lines(caught)
 
 
 def _warning_lines(caught: list[warnings.WarningMessage]) -> list[str]:

@@ -95,7 +95,12 @@ def test_demos_then_select(toy_plugin, tmp_path, capsys):
     data = json.loads(out)
     assert data["selected_features"] == ["pos", "noise"] and data["n_selected"] == 2
     assert data["seconds"] >= 0 and data["trace"][0]["kept"] == ["noise", "pos"]
-    assert data["params"] == {"keep": ["noise", "pos"]}
+    assert data["params"] == {"keep": ["noise", "pos"]} and data["warnings"] == []
+    code, out, err = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param",
+                             "warn=weak evidence")
+    assert code == 0 and out.split() == ["pos"]
+    assert err.splitlines()[-1] == "afd-bench: warning: SelectionWarning: weak evidence"
+    assert "an old API" not in err and "Traceback" not in err
     code, _, err = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param", "keep")
     assert code == 2
     assert_one_line_error(err, "expected KEY=VALUE")
