@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
+from types import SimpleNamespace
 
 import conftest
+import numpy as np
+import pandas as pd
 import pytest
 
 from afd_bench import __version__
 from afd_bench.cli import COMMANDS, main
+from afd_bench.experiment import MAX_WARNINGS, fit_selector
+from afd_bench.selectors.base import DemoSelector
 from afd_bench.store import Store
 
 JSON_FIELDS = ("domain", "demos", "selector", "solver", "seed", "status", "error",
@@ -219,6 +225,27 @@ def test_selector_warnings_reach_the_progress_line_and_the_report(toy_plugin, tm
     assert "weak &lt;b&gt;evidence&lt;/b&gt;" in html and "<b>evidence" not in html
     code, out, _ = run_cli(capsys, "report", out_dir, "--format", "md")
     assert code == 0 and "### Selector warnings" in out and "an old API" not in out
+
+
+class _Noisy(DemoSelector):
+    """Warns ``n`` distinct two-line messages, one of them twice, and a FutureWarning."""
+
+    def __init__(self, n=3):
+        self.n = n
+
+    def _select(self, X, y, groups, episodes):
+        for i in [*range(self.n), 0]:
+            warnings.warn(f"warning {i}\nsecond line", UserWarning, stacklevel=2)
+        warnings.warn("a library's deprecation", FutureWarning, stacklevel=2)
+        return np.ones(X.shape[1], dtype=bool)
+
+
+def test_recorded_warnings_are_distinct_first_lines_and_capped():
+    demos = SimpleNamespace(features_frame=pd.DataFrame({"a": [0, 1, 0, 1]}),
+                            y=np.array([0, 1, 0, 1]), teachers=None, episode_ids=None)
+    assert fit_selector(_Noisy(3), demos) == [f"UserWarning: warning {i}" for i in range(3)]
+    many = fit_selector(_Noisy(MAX_WARNINGS + 2), demos)
+    assert len(many) == MAX_WARNINGS + 1 and many[-1] == "(and 2 more)"
 
 
 def test_interrupted_compare_resumes(toy_plugin, toy_suite, tmp_path, capsys):
