@@ -273,7 +273,8 @@ MAX_WARNINGS = 10
 def fit_selector(selector: Any, demos: Demonstrations) -> list[str]:
     """Fit ``selector`` on ``demos``; return the warnings it emitted (see ``_warning_lines``)."""
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+        # "default": once per place in the code, so a warning raised in a loop costs one record
+        warnings.simplefilter("default")
         selector.fit(demos.features_frame, demos.y, groups=demos.teachers,
                      episodes=demos.episode_ids)
     return _warning_lines(caught)

@@ -198,7 +198,7 @@ class FroggerPlayer(TeacherAgent):
         t = len(self.history) - 1
         m, rng = self.m, self.rng
         if self.pause > 0:
-            if m.track and self._threatened(obs):
+            if m.track and self._threat_side(obs):
                 self.pause = 0  # a car coming beside the frog ends the pause
             else:
                 self.pause -= 1
@@ -239,8 +239,7 @@ class FroggerPlayer(TeacherAgent):
         m, rng = self.m, self.rng
 
         def cell(dr: int, dc: int) -> int:
-            i = INDEX.get((dr, dc))
-            return EMPTY if i is None else int(view[i])
+            return _cell(view, dr, dc)
 
         row, col = locate(view)
         left, right, up = cell(0, -1), cell(0, 1), cell(-1, 0)
@@ -281,15 +280,11 @@ class FroggerPlayer(TeacherAgent):
         -1: on the left, +1: on the right, 0: none.
         """
         for k in range(1, self.m.watch + 1):
-            if _lane_cell(obs, -k) == CAR_R:
+            if _cell(obs, 0, -k) == CAR_R:
                 return -1
-            if _lane_cell(obs, k) == CAR_L:
+            if _cell(obs, 0, k) == CAR_L:
                 return 1
         return 0
-
-    def _threatened(self, obs: np.ndarray) -> bool:
-        """Whether a car in the frog's lane is within ``watch`` cells and coming at it."""
-        return self._threat_side(obs) != 0
 
     def _walk(self, left: int, right: int) -> int:
         """One step of an aimless sideways walk on a bank (turning at the screen edge)."""
@@ -314,14 +309,17 @@ class FroggerPlayer(TeacherAgent):
         """Get out of the way of the car coming from ``side``, read on the ``lane`` screen."""
         if self.m.dodge == "dash" and up == GOOD:
             return UP
-        if self.m.dodge == "run" and _lane_cell(lane, -side) == GOOD:
+        if self.m.dodge == "run" and _cell(lane, 0, -side) == GOOD:
             return LEFT if side > 0 else RIGHT  # run ahead of the car
         return DOWN
 
 
-def _lane_cell(obs: np.ndarray, dc: int) -> int:
-    """The cell ``dc`` columns right of the frog (left if negative) on ``obs``."""
-    i = INDEX.get((0, dc))
+def _cell(obs: np.ndarray, dr: int, dc: int) -> int:
+    """The cell ``dr`` rows down, ``dc`` columns right of the frog on ``obs`` (or ``empty``).
+
+    Negative offsets are up and left; offsets beyond the window read ``empty``.
+    """
+    i = INDEX.get((dr, dc))
     return EMPTY if i is None else int(obs[i])
 
 

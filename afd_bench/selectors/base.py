@@ -42,6 +42,13 @@ class DemoSelector(SelectorMixin, BaseEstimator):
                 episodes: np.ndarray | None) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def _input_names(self, n_features: int) -> list[str]:
+        """The names of the fitted columns: ``feature_names_in_``, else ``x0, x1, ...``."""
+        names = getattr(self, "feature_names_in_", None)
+        if names is None:
+            return [f"x{j}" for j in range(n_features)]
+        return [str(n) for n in names]
+
     def _get_support_mask(self) -> np.ndarray:
         check_is_fitted(self, "support_")
         return self.support_

@@ -43,9 +43,7 @@ class NamedFeatures(DemoSelector):
         if not wanted:
             raise InputError("selector 'features' needs at least one feature name "
                              "(features:<name>,<name>)")
-        known = getattr(self, "feature_names_in_", None)
-        known = [str(n) for n in known] if known is not None else [
-            f"x{j}" for j in range(X.shape[1])]
+        known = self._input_names(X.shape[1])
         index = {n: j for j, n in enumerate(known)}
         mask = np.zeros(X.shape[1], dtype=bool)
         for n in wanted:

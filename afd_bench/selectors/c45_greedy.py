@@ -189,7 +189,7 @@ class C45Greedy(DemoSelector):
         classes, yc = np.unique(y, return_inverse=True)
         yc = yc.ravel().astype(np.intp)
         folds = self._folds(n, groups, episodes)
-        names = [str(s) for s in getattr(self, "feature_names_in_", [f"x{j}" for j in range(p)])]
+        names = self._input_names(p)
         S = self._start(X, y, groups, episodes)
         self.prefilter_support_ = S.copy()
         majority = sum(int(np.count_nonzero(yc[te] == np.argmax(np.bincount(yc[tr]))))
