@@ -372,9 +372,43 @@ def test_demo_sets_come_near_the_papers_sizes():
     assert len(raw.successful().drop_idle(env.idle_action)) > 1.6 * len(demos)  # pauses cut
     per = demos.table.groupby("teacher").agg(n=("episode", "nunique"), k=("step", "size"))
     # the paper: 464 demonstrations, 17,221 samples; 33.1 (sd 9.3) and 1,230 (sd 274) each.
-    # Ours have as many games but shorter ones: about 10,500 samples (module docstring).
+    # Ours have as many games but shorter ones: about 11,000 samples (module docstring).
     assert 400 <= demos.n_episodes <= 530 and 8_500 <= len(demos) <= 13_000
     assert 6 <= per["n"].std() <= 16 and 100 <= per["k"].std() <= 450
     best = demos.select_teachers(["t01"])  # the paper's best player: 24 demos, 1,252 samples
     assert 15 <= best.n_episodes <= 33 and 600 <= len(best) <= 1900
     assert set(demos.table["success"]) == {True}
+
+
+def teachers_demos(seed):
+    """The all-teachers demo set of ``seed``, as a suite run gets it."""
+    from afd_bench.experiment import RunSpec, resolve_demos
+
+    return resolve_demos(RunSpec(domain="frogger", selector="all", solver="teacher",
+                                 demos="all", seed=seed), Frogger())
+
+
+def kept_features(selector, demos, **params):
+    from afd_bench.plugins import build
+
+    sel = build("selector", selector, params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sel.fit(demos.features_frame, demos.y, groups=demos.teachers,
+                episodes=demos.episode_ids)
+    return [demos.feature_names[i] for i in np.flatnonzero(sel.get_support())]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_cfs_voting_finds_the_key_cells_in_the_teachers_play(seed):
+    # the teachers' choices depend on the five key cells, and the vote over their CFS runs
+    # keeps all five and few others (the paper's Table 2 setting)
+    kept = kept_features("cfs-voting", teachers_demos(seed))
+    assert set(F.KEY_FEATURES) <= set(kept) and len(kept) <= 15, kept
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_c45_greedy_finds_the_key_cells_in_the_teachers_play(seed):
+    kept = kept_features("c45-greedy", teachers_demos(seed))
+    assert set(F.KEY_FEATURES) <= set(kept) and len(kept) <= 15, kept

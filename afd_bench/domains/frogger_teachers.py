@@ -39,7 +39,12 @@ Strategy
     under a stepping stone (``bank``: at the river bank, from the cells just above;
     ``start``: already in the start row, looking six rows up); ``edge_aware``: steps away
     from the screen edges, where wrapped cars arrive unseen.  Different teachers follow
-    different but valid strategies, so the pooled demonstrations are not one policy.
+    different but valid strategies, so the pooled demonstrations are not one policy.  Ten
+    of the fourteen run ahead of a car along the lane, three dash up and only the careful
+    ``t01`` steps back.  A runner answers the cells beside the frog at every step the car
+    follows it, a player stepping back only once; with eight players stepping back (an
+    earlier calibration) that trace was so thin that C4.5-greedy dropped ``X1l`` in every
+    seed.
 Session (``episodes``)
     How many games the teacher plays in its 10-minute session (4-7 minutes of play at 7
     steps per second; fast, reckless players fit more games in).
@@ -51,14 +56,14 @@ along the rows where a teacher looks further or watches its lane; the row the fr
 
 Calibration (measured; ``t01`` is the careful best player):
 
-- success over 2,000 games each: t01 55%, the others 34-53% (the paper: 31-55%);
+- success over 2,000 games each: t01 55%, the others 33-53% (the paper: 31-55%);
 - demo sets after ``successful()`` and ``drop_idle`` with ``Frogger.idle_keep = 2`` (runs of
   idle samples cut to their first two, the paper's "redundant samples caused by the player not
-  pressing keys while thinking or taking a small break"), seeds 0-3: all teachers 461-492
-  demonstrations and 10,400-11,150 samples -- the paper: 464 and 17,221, so our games are
-  shorter (about 23 samples each against the paper's 37); per teacher sd 12-13 demonstrations
-  and 150-230 samples (the paper 9.3 and 274).  The measured best teacher is t01 in half of
-  the seeds (24-28 demonstrations, 1,040-1,250 samples; the paper 24 and 1,252); the others'
+  pressing keys while thinking or taking a small break"), seeds 0-4: all teachers 476-514
+  demonstrations and 10,540-11,620 samples -- the paper: 464 and 17,221, so our games are
+  shorter (about 22 samples each against the paper's 37); per teacher sd 11-14 demonstrations
+  and 190-270 samples (the paper 9.3 and 274).  The measured best teacher is t01 in two of
+  five seeds (24-28 demonstrations, 1,040-1,250 samples; the paper 24 and 1,252); the others'
   rates are within its sampling noise over a 40-game session;
 - see the README for direct LfD, AfD and the selectors' choices on these sets.
 """
@@ -334,7 +339,7 @@ _TEACHERS: tuple[tuple[str, str, str, dict[str, Any]], ...] = (
           hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01, slip=0.01, eager=0.1,
           episodes=96)),
     ("t03", "planner", "lines up under a stone in the start row, then goes straight up",
-     dict(lag=(0.18, 0.4, 0.42), look=2, watch=1, dodge="down", align="start",
+     dict(lag=(0.18, 0.4, 0.42), look=2, watch=1, dodge="run", align="start",
           situational=True, hesitate=0.45, pause=7.0, wander=0.3, walk=3.0, lapse=0.025,
           slip=0.01, episodes=95)),
     ("t04", "dasher", "dashes up when a car comes, fidgets on the banks",
@@ -342,18 +347,18 @@ _TEACHERS: tuple[tuple[str, str, str, dict[str, Any]], ...] = (
           hesitate=0.4, pause=6.0, wander=0.45, walk=4.0, lapse=0.015, slip=0.01,
           episodes=71)),
     ("t05", "wanderer", "walks about on the banks while waiting for a gap",
-     dict(lag=(0.15, 0.42, 0.43), look=2, watch=1, dodge="down", situational=True,
+     dict(lag=(0.15, 0.42, 0.43), look=2, watch=1, dodge="run", situational=True,
           hesitate=0.4, pause=7.0, wander=0.55, walk=5.0, lapse=0.02, slip=0.01,
           episodes=45)),
     ("t06", "hesitant", "waits to see every move land, watches far along its lane",
-     dict(lag=(0.3, 0.45, 0.25), look=2, watch=3, dodge="down", trust=False, hesitate=0.2,
+     dict(lag=(0.3, 0.45, 0.25), look=2, watch=3, dodge="run", trust=False, hesitate=0.2,
           pause=5.0, wander=0.15, walk=3.0, lapse=0.01, slip=0.01, episodes=64)),
     ("t07", "runner", "runs ahead of cars along the lane",
      dict(lag=(0.18, 0.4, 0.42), look=2, watch=1, dodge="run", situational=True,
           hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01, slip=0.01,
           episodes=99)),
     ("t08", "steady", "average at everything",
-     dict(lag=(0.14, 0.42, 0.44), look=2, watch=1, dodge="down", situational=True,
+     dict(lag=(0.14, 0.42, 0.44), look=2, watch=1, dodge="run", situational=True,
           hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.025, slip=0.01,
           episodes=70)),
     ("t09", "reckless", "looks only at the cells next to the frog, plays many short games",
@@ -361,22 +366,22 @@ _TEACHERS: tuple[tuple[str, str, str, dict[str, Any]], ...] = (
           hesitate=0.35, pause=5.0, wander=0.3, walk=3.0, lapse=0.02, slip=0.01, eager=0.1,
           episodes=121)),
     ("t10", "slow", "slow reactions, compensates by looking far ahead",
-     dict(lag=(0.13, 0.4, 0.47), look=3, watch=2, dodge="down", situational=True,
-          hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.01, slip=0.01,
+     dict(lag=(0.13, 0.4, 0.47), look=3, watch=2, dodge="run", situational=True,
+          hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.02, slip=0.01,
           episodes=60)),
     ("t11", "edgy", "ignores the screen edges, runs ahead of cars",
      dict(lag=(0.17, 0.4, 0.43), look=2, watch=1, dodge="run", edge_aware=False,
           situational=True, hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01,
           slip=0.01, episodes=84)),
     ("t12", "distracted", "takes long breaks anywhere on a bank, mis-presses keys",
-     dict(lag=(0.36, 0.42, 0.22), look=2, watch=2, dodge="down", trust=False, hesitate=0.15,
+     dict(lag=(0.36, 0.42, 0.22), look=2, watch=2, dodge="run", trust=False, hesitate=0.15,
           pause=6.0, wander=0.2, walk=3.0, lapse=0.01, slip=0.03, episodes=44)),
     ("t13", "impatient", "goes up before looking properly, double presses",
      dict(lag=(0.3, 0.35, 0.35), look=2, watch=1, dodge="dash", situational=True,
           hesitate=0.35, pause=5.0, wander=0.3, walk=3.0, lapse=0.03, slip=0.01, eager=0.15,
           episodes=107)),
     ("t14", "anticipator", "has learnt its delay: acts on where the cars will be",
-     dict(lag=(0.3, 0.35, 0.35), anticipate=1, look=2, watch=1, dodge="down",
+     dict(lag=(0.3, 0.35, 0.35), anticipate=1, look=2, watch=1, dodge="run",
           situational=True, hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.01,
           slip=0.01, episodes=67)),
 )
