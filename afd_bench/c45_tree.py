@@ -44,6 +44,7 @@ loop).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from statistics import NormalDist
 from typing import Any
 
@@ -69,6 +70,12 @@ def _coefficient(cf: float) -> float:
     return dev * dev
 
 
+@lru_cache(maxsize=16)
+def _deviate(cf: float) -> float:
+    """The normal deviate of upper tail ``cf`` (J48's exact one)."""
+    return NormalDist().inv_cdf(1.0 - cf)
+
+
 def add_errors(n: float, e: float, cf: float = 0.25, variant: str = "j48") -> float:
     """The extra errors when ``e`` errors in ``n`` cases rise to their upper ``cf`` limit.
 
@@ -87,7 +94,7 @@ def add_errors(n: float, e: float, cf: float = 0.25, variant: str = "j48") -> fl
     if variant == "j48":
         if e + 0.5 >= n:
             return max(n - e, 0.0)
-        z = NormalDist().inv_cdf(1.0 - cf)
+        z = _deviate(cf)
         f = (e + 0.5) / n
         r = (f + z * z / (2 * n) + z * math.sqrt(f / n - f * f / n + z * z / (4 * n * n))
              ) / (1 + z * z / n)
@@ -165,7 +172,7 @@ def _majority(dist: np.ndarray, prefer: int | None = None) -> int:
     """Most frequent class, lowest index on ties; keeps ``prefer`` if it is among the most."""
     if prefer is not None and dist[prefer] >= dist.max():
         return prefer
-    return int(np.argmax(dist))
+    return int(dist.argmax())
 
 
 class _Builder:
@@ -269,11 +276,11 @@ class _Builder:
                 node.errors = leaf
             return leaf
         col = self.codes[idx, node.feature]
-        order = idx[np.argsort(col, kind="stable")]
-        bounds = np.concatenate([[0], np.cumsum(np.bincount(col, minlength=len(node.children)))])
-        tree, largest, most = 0.0, 0, -1
+        order = idx[col.argsort(kind="stable")]
+        ends = np.bincount(col, minlength=len(node.children)).cumsum().tolist()
+        tree, largest, most, begin = 0.0, 0, -1, 0
         for v, child in enumerate(node.children):
-            sub = order[bounds[v]:bounds[v + 1]]
+            sub, begin = order[begin:ends[v]], ends[v]
             if len(sub):
                 if len(sub) >= most:  # both keep the last of equally large branches
                     largest, most = v, len(sub)
