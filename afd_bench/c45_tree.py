@@ -264,31 +264,20 @@ class _Builder:
         n = len(idx)
         if n == 0:
             return 0.0
+        if not update and node.children is not None:  # a what-if pass needs only the branches
+            return self._branches(node, idx, False, cf, raising, None, 0)[0]
         dist = np.bincount(self.y[idx], minlength=self.C).astype(np.float64)
         # C4.5 keeps a leaf's class on a tie; J48 reads the most frequent class afresh
         cls = _majority(dist, None if self.variant == "j48" else node.cls)
         leaf = float(n - dist[cls])
         leaf += add_errors(n, leaf, cf, self.variant)
-        if update:
-            node.dist, node.cls, node.n = dist, cls, n
-        if node.children is None:
-            if update:
-                node.errors = leaf
+        if not update:  # a leaf in a what-if pass
             return leaf
-        col = self.codes[idx, node.feature]
-        order = idx[col.argsort(kind="stable")]
-        ends = np.bincount(col, minlength=len(node.children)).cumsum().tolist()
-        tree, largest, most, begin = 0.0, 0, -1, 0
-        for v, child in enumerate(node.children):
-            sub, begin = order[begin:ends[v]], ends[v]
-            if len(sub):
-                if len(sub) >= most:  # both keep the last of equally large branches
-                    largest, most = v, len(sub)
-                tree += self.estimate(child, sub, update, cf, raising)
-            elif update and self.variant == "j48":  # J48: an empty leaf follows its parent
-                child.dist, child.cls = dist.copy(), cls
-        if not update:
-            return tree
+        node.dist, node.cls, node.n = dist, cls, n
+        if node.children is None:
+            node.errors = leaf
+            return leaf
+        tree, largest = self._branches(node, idx, True, cf, raising, dist, cls)
         branch = (self.estimate(node.children[largest], idx, False, cf, raising) if raising
                   else math.inf)
         if leaf <= branch + 0.1 and leaf <= tree + 0.1:
@@ -303,6 +292,48 @@ class _Builder:
         else:
             node.errors = tree
         return node.errors
+
+    def _branches(self, node: _Node, idx: np.ndarray, update: bool, cf: float, raising: bool,
+                  dist: np.ndarray | None, cls: int) -> tuple[float, int]:
+        """The summed estimates of ``node``'s branches on ``idx``, and its largest branch.
+
+        A what-if pass (not ``update``) scores leaf branches from one class count of all
+        branches instead of one count per leaf, in plain Python (a handful of classes); the
+        sum is taken in the same order either way, so the result is the same.
+        """
+        assert node.children is not None
+        col = self.codes[idx, node.feature]
+        k, C = len(node.children), self.C
+        rows: list[list[int]] | None = None
+        if update:
+            sizes = np.bincount(col, minlength=k).tolist()
+        else:
+            rows = np.bincount(col * C + self.y[idx], minlength=k * C).reshape(k, C).tolist()
+            sizes = [sum(r) for r in rows]
+        order = None
+        if update or any(child.children is not None for child in node.children):
+            order = idx[col.argsort(kind="stable")]
+        c45 = self.variant == "c4.5"
+        tree, largest, most, begin = 0.0, 0, -1, 0
+        for v, child in enumerate(node.children):
+            nv, start = sizes[v], begin
+            begin += nv
+            if nv:
+                if nv >= most:  # both keep the last of equally large branches
+                    largest, most = v, nv
+                if rows is not None and child.children is None:
+                    r = rows[v]  # the leaf's errors as ``estimate`` computes them
+                    top = max(r)
+                    c = child.cls if c45 and r[child.cls] >= top else r.index(top)
+                    leaf = float(nv - r[c])
+                    tree += leaf + add_errors(nv, leaf, cf, self.variant)
+                else:
+                    assert order is not None
+                    tree += self.estimate(child, order[start:begin], update, cf, raising)
+            elif update and self.variant == "j48":  # J48: an empty leaf follows its parent
+                assert dist is not None
+                child.dist, child.cls = dist.copy(), cls
+        return tree, largest
 
 
 class C45Classifier(ClassifierMixin, BaseEstimator):

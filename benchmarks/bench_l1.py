@@ -3,7 +3,7 @@
 Run from the repository root:  python benchmarks/bench_l1.py [--seed 0] [--quick]
 
 Both run on the Frogger all-teachers demonstrations of one seed, recorded through
-``resolve_demos`` (about 10,000 samples x 254 cells, 5 actions, 14 teachers):
+``resolve_demos`` (about 11,000 samples x 254 cells, 5 actions, 14 teachers):
 
 - new: ``l1`` as registered (working-set solver of ``afd_bench.selectors.sparse_logistic``);
 - old: the former implementation, kept below as ``saga_path_select``: scikit-learn's
