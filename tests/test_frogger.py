@@ -1,5 +1,6 @@
 """Frogger: the rules, the relative-cell features, determinism, the scripted key-cell policy
-and the fourteen synthetic teachers (success bands, demo-set sizes)."""
+and the fourteen synthetic teachers (success bands, demo-set sizes, the key cells selectors
+find in their play)."""
 
 import math
 import warnings
@@ -392,10 +393,7 @@ def kept_features(selector, demos, **params):
     from afd_bench.plugins import build
 
     sel = build("selector", selector, params)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        sel.fit(demos.features_frame, demos.y, groups=demos.teachers,
-                episodes=demos.episode_ids)
+    sel.fit(demos.features_frame, demos.y, groups=demos.teachers, episodes=demos.episode_ids)
     return [demos.feature_names[i] for i in np.flatnonzero(sel.get_support())]
 
 
