@@ -196,14 +196,15 @@ class _Builder:
         self.in_average = np.ones(fa, dtype=bool) if many.all() else ~many
         self.tested = np.zeros(fa, dtype=bool)
 
-    def _best(self, idx: np.ndarray, dist: np.ndarray) -> int | None:
-        """The active-feature position C4.5 would split on, or None."""
-        if not len(self.active):
-            return None
+    def _counts(self, idx: np.ndarray) -> np.ndarray:
+        """Class counts of every (active feature, value) among the cases ``idx`` (flat)."""
         zn = self.z[idx]
         zn += self.y[idx][:, None]
-        counts = np.bincount(zn.ravel(), minlength=self.size).astype(np.float64)
-        s = _scores(counts.reshape(-1, self.C), self.starts, dist, self.m)
+        return np.bincount(zn.ravel(), minlength=self.size)
+
+    def _best(self, counts: np.ndarray, dist: np.ndarray) -> int | None:
+        """The active-feature position C4.5 would split on (from ``_counts``), or None."""
+        s = _scores(counts.astype(np.float64).reshape(-1, self.C), self.starts, dist, self.m)
         valid = s["valid"] & ~self.tested
         possible = valid & self.in_average
         if not possible.any():
@@ -226,27 +227,48 @@ class _Builder:
                 found, top = f, float(ratio[f])
         return found
 
-    def grow(self, idx: np.ndarray, depth: int) -> _Node:
+    def _splits(self, idx: np.ndarray, depth: int) -> bool:
+        """Whether a node of cases ``idx`` at ``depth`` gets to look for a split."""
+        n = len(idx)
+        if n < 2 * self.m or not len(self.active) or (
+                self.max_depth is not None and depth >= self.max_depth):
+            return False
+        return bool(np.bincount(self.y[idx], minlength=self.C).max() < n)
+
+    def grow(self, idx: np.ndarray, depth: int, counts: np.ndarray | None = None) -> _Node:
+        """Grow the subtree of cases ``idx``; ``counts`` are their ``_counts`` if known."""
         dist = np.bincount(self.y[idx], minlength=self.C).astype(np.float64)
         n = len(idx)
         node = _Node(dist, _majority(dist), n)
-        if dist[node.cls] == n or n < 2 * self.m or (
+        if dist[node.cls] == n or n < 2 * self.m or not len(self.active) or (
                 self.max_depth is not None and depth >= self.max_depth):
             return node
-        pos = self._best(idx, dist)
+        if counts is None:
+            counts = self._counts(idx)
+        pos = self._best(counts, dist)
         if pos is None:
             return node
         feature = int(self.active[pos])
         col = self.codes[idx, feature]
         order = idx[np.argsort(col, kind="stable")]
-        bounds = np.concatenate([[0], np.cumsum(np.bincount(col, minlength=int(
-            self.n_values[feature])))])
+        sizes = np.bincount(col, minlength=int(self.n_values[feature]))
+        bounds = np.concatenate([[0], np.cumsum(sizes)])
+        subs = [order[bounds[v]:bounds[v + 1]] for v in range(len(sizes))]
+        # the largest branch's counts are the node's minus the others' (integers: exact)
+        big = int(sizes.argmax())
+        known: list[np.ndarray | None] = [None] * len(subs)
+        if self._splits(subs[big], depth + 1):
+            rest = np.zeros_like(counts)
+            for v, sub in enumerate(subs):
+                if v != big and len(sub):
+                    known[v] = self._counts(sub)
+                    rest += known[v]
+            known[big] = counts - rest
         self.tested[pos] = True
         children = []
-        for v in range(len(bounds) - 1):
-            sub = order[bounds[v]:bounds[v + 1]]
+        for v, sub in enumerate(subs):
             if len(sub):
-                children.append(self.grow(sub, depth + 1))
+                children.append(self.grow(sub, depth + 1, known[v]))
             else:
                 children.append(_Node(dist.copy(), node.cls, 0))
         self.tested[pos] = False
