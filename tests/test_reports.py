@@ -260,6 +260,18 @@ def test_feature_frequency_keeps_two_rows_of_one_selector_apart():
     assert wide.loc["ball-Y", "AfD C4.5-greedy (C4.5 tree)"] == "0/2"
 
 
+def test_feature_frequency_keeps_unlabelled_methods_of_one_selector_apart():
+    # a command-line grid: one selector, two solvers, no labels
+    runs = [result("pong", "c45-greedy", solver, seed, features=feats)
+            for seed in (0, 1)
+            for solver, feats in (("monte-carlo", PONG[:4]), ("q-learning", PONG[:2]))]
+    runs += [result("pong", "cfs", "monte-carlo", 0, features=PONG[:1])]
+    wide = tb.feature_frequency_wide(tb.feature_frequency(runs)).set_index("Feature")
+    assert wide.loc["ball-Y", "AfD c45-greedy + monte-carlo"] == "2/2"
+    assert wide.loc["ball-Y", "AfD c45-greedy + q-learning"] == "0/2"
+    assert wide.loc["paddle-Y", "cfs"] == "1/1"  # a selector used once keeps its plain name
+
+
 def test_markov_break_table():
     df = tb.markov_break_table(chain_runs())
     rows = {(r["abstraction"], r["solver"]): r for r in df.to_dict("records")}

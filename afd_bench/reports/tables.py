@@ -19,6 +19,7 @@ Numeric tables keep numbers (NaN where undefined); formatting is a separate step
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from collections import Counter, defaultdict
@@ -363,17 +364,42 @@ def format_comparison(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _method_signature(spec: Any) -> str:
+    return json.dumps([spec.selector, spec.selector_params, spec.solver, spec.solver_params],
+                      sort_keys=True, default=str)
+
+
 def _selection_by_seed(runs: Sequence[Any]) -> dict[str, dict[int, list[str]]]:
     """For each method: its feature selection per seed (AfD runs only, first ok run).
 
-    Methods are named by their suite label, or by the selector when unlabelled, so two rows
-    with the same selector and different parameters stay apart.
+    Methods are named by their suite label, or by the selector when unlabelled.  Unlabelled
+    methods that share a selector (a command-line grid of solvers, or other parameters) are
+    named by ``run_label`` instead, with their parameters if that is not enough, so they stay
+    apart rather than one hiding the others.
     """
+    ok = [r for r in runs if r.status == "ok" and row_kind(r.spec) == "afd"]
+    by_selector: dict[str, set[str]] = defaultdict(set)
+    by_label: dict[str, set[str]] = defaultdict(set)
+    for r in ok:
+        if not getattr(r.spec, "label", None):
+            sig = _method_signature(r.spec)
+            by_selector[r.spec.selector].add(sig)
+            by_label[run_label(r.spec)].add(sig)
+
+    def name(spec: Any) -> str:
+        if getattr(spec, "label", None):
+            return str(spec.label)
+        if len(by_selector[spec.selector]) == 1:
+            return str(spec.selector)
+        method = run_label(spec)
+        if len(by_label[method]) > 1:
+            params = {**spec.selector_params, **spec.solver_params}
+            method += f" {json.dumps(params, sort_keys=True, default=str)}"
+        return method
+
     out: dict[str, dict[int, list[str]]] = defaultdict(dict)
-    for r in runs:
-        if r.status != "ok" or row_kind(r.spec) != "afd":
-            continue
-        method = getattr(r.spec, "label", None) or r.spec.selector
+    for r in ok:
+        method = name(r.spec)
         out[method].setdefault(int(r.spec.seed), list(r.selected_features or []))
     return {k: out[k] for k in sorted(out)}
 
