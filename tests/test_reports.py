@@ -261,7 +261,7 @@ def test_feature_frequency_keeps_two_rows_of_one_selector_apart():
 
 
 def test_feature_frequency_keeps_unlabelled_methods_of_one_selector_apart():
-    # a command-line grid: one selector, two solvers, no labels
+    # runs made through the Python API: one selector, two solvers, no labels
     runs = [result("pong", "c45-greedy", solver, seed, features=feats)
             for seed in (0, 1)
             for solver, feats in (("monte-carlo", PONG[:4]), ("q-learning", PONG[:2]))]

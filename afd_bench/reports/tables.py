@@ -373,9 +373,9 @@ def _selection_by_seed(runs: Sequence[Any]) -> dict[str, dict[int, list[str]]]:
     """For each method: its feature selection per seed (AfD runs only, first ok run).
 
     Methods are named by their suite label, or by the selector when unlabelled.  Unlabelled
-    methods that share a selector (a command-line grid of solvers, or other parameters) are
-    named by ``run_label`` instead, with their parameters if that is not enough, so they stay
-    apart rather than one hiding the others.
+    methods (runs made through the Python API) that share a selector but differ in solver or
+    parameters are named by ``run_label`` instead, with their parameters if that is not
+    enough, so they stay apart rather than one hiding the others.
     """
     ok = [r for r in runs if r.status == "ok" and row_kind(r.spec) == "afd"]
     by_selector: dict[str, set[str]] = defaultdict(set)
