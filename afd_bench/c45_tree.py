@@ -36,7 +36,9 @@ Inputs are integer codes (one column per nominal feature): non-negative integers
 they are; any other values (floats, negative numbers) are mapped to the rank of each distinct
 value seen in training.  The work at a node is one ``np.bincount`` over combined
 ``(feature, value, class)`` codes of all its cases and features, so growing costs about
-``depth x samples x features`` array operations.  ``predict`` walks the tree for all rows at
+``depth x samples x features`` array operations; a node's largest branch takes its counts
+as the node's minus its siblings' (exact, the counts are integers) instead of counting
+afresh.  ``predict`` walks the tree for all rows at
 once; ``predict_one(row)`` walks it for one observation in plain Python (a policy's inner
 loop).
 """
