@@ -46,6 +46,7 @@ loop).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
 from statistics import NormalDist
 from typing import Any
@@ -170,13 +171,6 @@ class _Node:
         self.feature, self.children = -1, None
 
 
-def _majority(dist: np.ndarray, prefer: int | None = None) -> int:
-    """Most frequent class, lowest index on ties; keeps ``prefer`` if it is among the most."""
-    if prefer is not None and dist[prefer] >= dist.max():
-        return prefer
-    return int(dist.argmax())
-
-
 class _Builder:
     """Grows and prunes one tree over integer codes ``codes`` (n x f) and classes ``y``."""
 
@@ -229,21 +223,17 @@ class _Builder:
                 found, top = f, float(ratio[f])
         return found
 
-    def _splits(self, idx: np.ndarray, depth: int) -> bool:
-        """Whether a node of cases ``idx`` at ``depth`` gets to look for a split."""
-        n = len(idx)
-        if n < 2 * self.m or not len(self.active) or (
-                self.max_depth is not None and depth >= self.max_depth):
-            return False
-        return bool(np.bincount(self.y[idx], minlength=self.C).max() < n)
+    def _stops(self, dist: np.ndarray, n: int, depth: int) -> bool:
+        """Whether a node of ``n`` cases with class counts ``dist`` at ``depth`` is a leaf."""
+        return bool(dist.max() == n or n < 2 * self.m or not len(self.active) or (
+            self.max_depth is not None and depth >= self.max_depth))
 
     def grow(self, idx: np.ndarray, depth: int, counts: np.ndarray | None = None) -> _Node:
         """Grow the subtree of cases ``idx``; ``counts`` are their ``_counts`` if known."""
         dist = np.bincount(self.y[idx], minlength=self.C).astype(np.float64)
         n = len(idx)
-        node = _Node(dist, _majority(dist), n)
-        if dist[node.cls] == n or n < 2 * self.m or not len(self.active) or (
-                self.max_depth is not None and depth >= self.max_depth):
+        node = _Node(dist, int(dist.argmax()), n)  # most frequent class, lowest on ties
+        if self._stops(dist, n, depth):
             return node
         if counts is None:
             counts = self._counts(idx)
@@ -259,7 +249,8 @@ class _Builder:
         # the largest branch's counts are the node's minus the others' (integers: exact)
         big = int(sizes.argmax())
         known: list[np.ndarray | None] = [None] * len(subs)
-        if self._splits(subs[big], depth + 1):
+        big_dist = np.bincount(self.y[subs[big]], minlength=self.C)
+        if not self._stops(big_dist, len(subs[big]), depth + 1):
             rest = np.zeros_like(counts)
             for v, sub in enumerate(subs):
                 if v != big and len(sub):
@@ -291,10 +282,7 @@ class _Builder:
         if not update and node.children is not None:  # a what-if pass needs only the branches
             return self._branches(node, idx, False, cf, raising, None, 0)[0]
         dist = np.bincount(self.y[idx], minlength=self.C).astype(np.float64)
-        # C4.5 keeps a leaf's class on a tie; J48 reads the most frequent class afresh
-        cls = _majority(dist, None if self.variant == "j48" else node.cls)
-        leaf = float(n - dist[cls])
-        leaf += add_errors(n, leaf, cf, self.variant)
+        cls, leaf = self._leaf(dist.tolist(), n, node.cls, cf)
         if not update:  # a leaf in a what-if pass
             return leaf
         node.dist, node.cls, node.n = dist, cls, n
@@ -317,6 +305,19 @@ class _Builder:
             node.errors = tree
         return node.errors
 
+    def _leaf(self, counts: Sequence[float], n: int, cls: int, cf: float
+              ) -> tuple[int, float]:
+        """A leaf's class and pessimistic errors on ``n`` cases with class ``counts``.
+
+        C4.5 keeps the leaf's class ``cls`` on a tie; J48 reads the most frequent class
+        afresh (lowest index on ties).
+        """
+        top = max(counts)
+        if not (self.variant == "c4.5" and counts[cls] >= top):
+            cls = counts.index(top)
+        leaf = float(n - counts[cls])
+        return cls, leaf + add_errors(n, leaf, cf, self.variant)
+
     def _branches(self, node: _Node, idx: np.ndarray, update: bool, cf: float, raising: bool,
                   dist: np.ndarray | None, cls: int) -> tuple[float, int]:
         """The summed estimates of ``node``'s branches on ``idx``, and its largest branch.
@@ -337,7 +338,6 @@ class _Builder:
         order = None
         if update or any(child.children is not None for child in node.children):
             order = idx[col.argsort(kind="stable")]
-        c45 = self.variant == "c4.5"
         tree, largest, most, begin = 0.0, 0, -1, 0
         for v, child in enumerate(node.children):
             nv, start = sizes[v], begin
@@ -346,11 +346,7 @@ class _Builder:
                 if nv >= most:  # both keep the last of equally large branches
                     largest, most = v, nv
                 if rows is not None and child.children is None:
-                    r = rows[v]  # the leaf's errors as ``estimate`` computes them
-                    top = max(r)
-                    c = child.cls if c45 and r[child.cls] >= top else r.index(top)
-                    leaf = float(nv - r[c])
-                    tree += leaf + add_errors(nv, leaf, cf, self.variant)
+                    tree += self._leaf(rows[v], nv, child.cls, cf)[1]
                 else:
                     assert order is not None
                     tree += self.estimate(child, order[start:begin], update, cf, raising)

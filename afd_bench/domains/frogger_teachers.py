@@ -263,11 +263,11 @@ class FroggerPlayer(TeacherAgent):
         if m.align == "start" and row == START_ROW and cell(-_STONE_VIEW, 0) != GOOD:
             return LEFT if cell(-_STONE_VIEW, -1) == GOOD else RIGHT
         at_edge = col == 0 or col == COLS - 1
+        if self._up_clear(cell) and not (m.edge_aware and at_edge):
+            return UP
         # with ``track`` the frog's own lane is watched as the cars come, without delay
         lane = self.history[-1] if m.track and self.history else view
         side = self._threat_side(lane)
-        if self._up_clear(cell) and not (m.edge_aware and at_edge):
-            return UP
         if side:
             return self._dodge(side, lane, up)
         if m.edge_aware and at_edge:
