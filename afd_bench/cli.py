@@ -306,7 +306,7 @@ def cmd_select(args: argparse.Namespace) -> int:
     import numpy as np
 
     from afd_bench.demos import read_demos
-    from afd_bench.experiment import _jsonable, _with_random_state, fit_selector
+    from afd_bench.experiment import fit_selector, jsonable, seed_selector
 
     plugins = _plugins()
     cls = plugins.selectors.get(args.selector)
@@ -320,7 +320,7 @@ def cmd_select(args: argparse.Namespace) -> int:
     demos = demos.filtered_for(plugins.domains.get(demos.domain) if known else None)
     if len(demos) == 0:
         raise InputError(f"{args.demos}: no samples left after keeping successful episodes")
-    selector = _with_random_state(selector, np.random.SeedSequence(args.seed))
+    selector = seed_selector(selector, np.random.SeedSequence(args.seed))
     t0 = time.perf_counter()
     try:
         warned = fit_selector(selector, demos)
@@ -334,10 +334,10 @@ def cmd_select(args: argparse.Namespace) -> int:
     chosen = [n for n, keep in zip(demos.feature_names, mask, strict=True) if keep]
     if args.json:
         print(json.dumps({
-            "selector": args.selector, "params": _jsonable(params), "demos": str(args.demos),
+            "selector": args.selector, "params": jsonable(params), "demos": str(args.demos),
             "n_samples": len(demos), "n_features": len(demos.feature_names),
             "selected_features": chosen, "n_selected": len(chosen), "seconds": seconds,
-            "trace": _jsonable(getattr(selector, "trace_", None)), "warnings": warned,
+            "trace": jsonable(getattr(selector, "trace_", None)), "warnings": warned,
         }, indent=2))
     else:
         for name in chosen:

@@ -183,7 +183,12 @@ def _seeds(ss: np.random.SeedSequence, stream: int, n: int) -> tuple[int, ...]:
     return tuple(int(s) for s in rng.integers(0, 2**31 - 1, size=n))
 
 
-def _with_random_state(selector: Any, ss: np.random.SeedSequence) -> Any:
+def seed_selector(selector: Any, ss: np.random.SeedSequence) -> Any:
+    """Give ``selector`` a ``random_state`` drawn from the run's seed, unless one was set.
+
+    Selectors with random choices (CV shuffles, tie breaks) then repeat run for run, and the
+    command line's ``select`` picks what ``compare`` picks for the same seed.
+    """
     params = selector.get_params(deep=False) if hasattr(selector, "get_params") else {}
     if "random_state" in params and params["random_state"] is None:
         rs = int(np.random.default_rng(child_seed(ss, STREAM_SELECTOR)).integers(2**31 - 1))
@@ -208,7 +213,7 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
     trace = None
     selector_warnings: list[str] = []
     if solver.uses_features and demos is not None:
-        selector = _with_random_state(selector, ss)
+        selector = seed_selector(selector, ss)
         selector_warnings = fit_selector(selector, demos)
         mask = np.asarray(selector.get_support(), dtype=bool)
         features: tuple[int, ...] | None = tuple(int(i) for i in np.flatnonzero(mask))
@@ -231,7 +236,7 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
                 max_table_entries=spec.max_table_entries, deadline=deadline)
     learned: LearnResult = solver.learn(task)
     final = evaluate(env, learned.policy, _seeds(ss, STREAM_FINAL, ev.final_episodes))
-    policy_score = _jsonable(env.score_policy(learned.policy)) or {}
+    policy_score = jsonable(env.score_policy(learned.policy)) or {}
     selected = list(task.feature_names) if solver.uses_features else names
     key = set(getattr(env, "key_features", ()) or ())
     metrics = {
@@ -256,9 +261,9 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
         "policy_score": policy_score,
     }
     return RunResult(spec=spec, status="ok", metrics=metrics, selected_features=selected,
-                     selector_trace=_jsonable(trace),
+                     selector_trace=jsonable(trace),
                      curve=[p.to_json() for p in learned.curve],
-                     info=_jsonable({**learned.info, **policy_score,
+                     info=jsonable({**learned.info, **policy_score,
                                      **({"best_teacher": demos.info["best_teacher"]}
                                         if demos is not None and "best_teacher" in demos.info
                                         else {})}),
@@ -318,7 +323,7 @@ def run(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = None)
                          provenance=provenance(spec))
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
     """Convert numpy scalars/arrays inside ``obj`` to plain JSON types."""
     return json.loads(json.dumps(obj, default=_default)) if obj is not None else None
 

@@ -271,6 +271,6 @@ class _Transaction:
 
 
 def _dumps(obj: Any) -> str:
-    from afd_bench.experiment import _jsonable
+    from afd_bench.experiment import jsonable
 
-    return json.dumps(_jsonable(obj), sort_keys=True, allow_nan=True)
+    return json.dumps(jsonable(obj), sort_keys=True, allow_nan=True)

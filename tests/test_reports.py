@@ -457,3 +457,21 @@ def test_domain_with_only_demo_free_runs_gets_its_own_section():
     assert list(tb.groups(runs)) == [("cartpole", "none")]
     assert "cartpole — demos: none" in render(runs, "html")
     assert "No runs to report." in render([], "html")
+
+
+def test_html_folds_rarely_chosen_features_into_details():
+    # a selector keeping dozens of features (l1 on Frogger) must not bury the plots: the
+    # first rows and every key feature stay in the table, the rest fold into <details>
+    many = [f"{r}u{c}l" for r in range(2, 8) for c in range(2, 7)]  # 30 non-key cells
+    runs = [result("frogger", "l1", "monte-carlo", 0, metric="success_rate", features=many),
+            result("frogger", "l1", "monte-carlo", 1, metric="success_rate",
+                   features=many[:22] + FROG[:5], key=FROG[:5])]
+    page = render_html(runs)
+    main, marker, rest = page.partition("<details><summary>10 more features, chosen less often")
+    assert marker
+    rest = rest.split("</details>")[0]
+    # 22 cells kept twice, then 8 cells and the 5 key cells kept once: the first 20 rows and
+    # the key cells are shown; the other 2 + 8 fold
+    assert main.count("(key)</td>") == 5 and "(key)" not in rest
+    assert rest.count("<tr>") == 1 + 10  # header + folded rows
+    assert "<td>2u2l</td>" in main and "<td>6u3l</td>" in rest and "<td>7u6l</td>" in rest

@@ -96,6 +96,22 @@ def _wants_log(curves: Mapping[str, list[Any]]) -> bool:
     return bool(pos) and max(pos) / min(pos) > 100.0
 
 
+#: features table rows shown at once; the rest (chosen less often) fold into ``<details>``
+FEATURE_ROWS = 20
+
+
+def _split_features(wide: Any, limit: int = FEATURE_ROWS) -> tuple[Any, Any]:
+    """The first ``limit`` rows of the features table and every key feature, then the rest.
+
+    A selector that keeps a hundred features (``l1`` on Frogger) would otherwise push the
+    plots a page down; the folded rows stay in the page, one click away.
+    """
+    if wide.empty:
+        return wide, wide
+    shown = (np.arange(len(wide)) < limit) | wide["Feature"].str.endswith(" (key)").to_numpy()
+    return wide[shown], wide[~shown]
+
+
 def _cell_maps(freq: Any, runs: Sequence[Any], key: str) -> list[dict[str, Any]]:
     """Frogger-style maps, one per selector, when every chosen feature names a cell."""
     if freq.empty or not all(plots.parse_cell(f) for f in freq["feature"]):
@@ -139,6 +155,7 @@ def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[s
         height = 1.0 + 0.22 * n_feats * max(1, freq["selector"].nunique())
         bars = Markup(plots.axes_svg(plots.plot_feature_frequency, f"{key}-freq",
                                      size=(6.0, height), freq=freq))
+    features, more_features = _split_features(tables.feature_frequency_wide(freq))
     markov = (tables.markov_break_table(runs, max_return=max_return)
               if domain == tables.MARKOV_DOMAIN else None)
     ok = [r for r in runs if r.status == "ok"]
@@ -153,7 +170,7 @@ def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[s
         "max_return": None if max_return is None or not math.isfinite(max_return)
         else tables.format_value(max_return),
         "comparison": _table(tables.format_comparison(comp)),
-        "features": _table(tables.feature_frequency_wide(freq)),
+        "features": _table(features), "more_features": _table(more_features),
         "feature_bars": bars, "maps": _cell_maps(freq, runs, key),
         "figures": figures,
         "markov": None if markov is None or markov.empty else _table(tables.format_markov(markov)),
