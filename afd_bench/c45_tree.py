@@ -38,15 +38,16 @@ value seen in training.  The work at a node is one ``np.bincount`` over combined
 ``(feature, value, class)`` codes of all its cases and features, so growing costs about
 ``depth x samples x features`` array operations; a node's largest branch takes its counts
 as the node's minus its siblings' (exact, the counts are integers) instead of counting
-afresh.  ``predict`` walks the tree for all rows at
-once; ``predict_one(row)`` walks it for one observation in plain Python (a policy's inner
-loop).
+afresh.  Pruning keeps each node's class counts and estimate, so subtree raising's what-if
+pass (the largest branch on all of a node's cases) routes only the cases new to the branch,
+and a raised branch is pruned again only where its cases change; the results are the same
+as routing every case afresh.  ``predict`` walks the tree for all rows at once;
+``predict_one(row)`` walks it for one observation in plain Python (a policy's inner loop).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from functools import lru_cache
 from statistics import NormalDist
 from typing import Any
@@ -128,30 +129,43 @@ def split_scores(X: np.ndarray, y: np.ndarray, min_samples_leaf: int = 2
     n_classes = int(y.max()) + 1 if len(y) else 1
     n_values = X.max(axis=0) + 1 if X.size else np.ones(X.shape[1], dtype=np.intp)
     starts = np.concatenate([[0], np.cumsum(n_values)[:-1]]).astype(np.intp)
-    z = (X + starts) * n_classes + y[:, None]
-    counts = np.bincount(z.ravel(), minlength=int(n_values.sum()) * n_classes)
-    return _scores(counts.reshape(-1, n_classes).astype(np.float64), starts,
-                   np.bincount(y, minlength=n_classes).astype(np.float64), min_samples_leaf)
+    size = int(n_values.sum())
+    z = (X + starts) + (y * size)[:, None]
+    counts = np.bincount(z.ravel(), minlength=size * n_classes).reshape(n_classes, size)
+    return _scores(counts, starts, np.bincount(y, minlength=n_classes).astype(np.float64),
+                   min_samples_leaf, _xlog2x(np.arange(len(y) + 1, dtype=np.float64)))
 
 
-def _scores(counts: np.ndarray, starts: np.ndarray, dist: np.ndarray, m: int
-            ) -> dict[str, np.ndarray]:
-    """Per-feature scores from class counts of every (feature, value): one row per value.
+def _scores(counts: np.ndarray, starts: np.ndarray, dist: np.ndarray, m: int,
+            xlx: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-feature scores from class counts of every (feature, value).
 
-    Feature ``j``'s values are the rows from ``starts[j]`` to the next start (no padding, so
-    a feature with many values costs no more than its values).
+    ``counts`` holds one row per class and one column per value; feature ``j``'s values are
+    the columns from ``starts[j]`` to the next start (no padding, so a feature with many
+    values costs no more than its values).  ``xlx`` tabulates ``_xlog2x`` of ``0..n``.
     """
     n = float(dist.sum())
-    per_value = counts.sum(axis=1)
-    xlx_values = _xlog2x(per_value)
+    per_value = counts.sum(axis=0)  # integers: exact in any order
+    xlx_values = xlx[per_value]
     base = (_xlog2x(n) - _xlog2x(dist).sum()) / n
-    info = np.add.reduceat(xlx_values - _xlog2x(counts).sum(axis=1), starts)
+    info = np.add.reduceat(xlx_values - _class_sums(xlx[counts]), starts)
     gain = base - info / n
     split = (_xlog2x(n) - np.add.reduceat(xlx_values, starts)) / n
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(split > 0, gain / np.where(split > 0, split, 1.0), 0.0)
+    ratio = np.divide(gain, split, out=np.zeros_like(gain), where=split > 0)
     valid = np.add.reduceat((per_value >= m).astype(np.intp), starts) >= 2
     return {"gain": gain, "split_info": split, "gain_ratio": ratio, "valid": valid}
+
+
+def _class_sums(a: np.ndarray) -> np.ndarray:
+    """Sums over the classes (rows) of ``a``, bit for bit as ``a.T.sum(axis=1)`` gives them.
+
+    numpy sums fewer than 8 numbers left to right, as adding whole rows of ``a`` does (many
+    times faster than summing many short rows); from 8 classes on it sums pairwise, so
+    those take the rows of ``a.T``.
+    """
+    if len(a) < 8:
+        return a.sum(axis=0)
+    return np.ascontiguousarray(a.T).sum(axis=1)
 
 
 class _Node:
@@ -165,7 +179,8 @@ class _Node:
         self.dist = dist  # class counts (an empty leaf keeps its parent's, for probabilities)
         self.cls = cls
         self.n = n  # training cases that reach the node
-        self.errors = float(n - dist[cls]) if n else 0.0  # training errors of the subtree
+        # training errors of the subtree; once pruned, its pessimistic errors
+        self.errors = float(n - dist[cls]) if n else 0.0
 
     def make_leaf(self) -> None:
         self.feature, self.children = -1, None
@@ -184,23 +199,24 @@ class _Builder:
         fa = len(self.active)
         cards = n_values[self.active]
         self.starts = np.concatenate([[0], np.cumsum(cards)[:-1]]).astype(np.intp)
-        # combined (feature, value) codes, pre-multiplied by the class count
-        self.z = (codes[:, self.active].astype(np.intp) + self.starts) * n_classes
-        self.size = int(cards.sum()) * n_classes
+        # combined (feature, value) codes; a case of class c adds c x the number of them
+        self.z = codes[:, self.active].astype(np.intp) + self.starts
+        self.n_fv = int(cards.sum())
         n = len(y)
+        self.xlx = _xlog2x(np.arange(n + 1, dtype=np.float64))
         many = n_values[self.active] >= 0.3 * n
         self.in_average = np.ones(fa, dtype=bool) if many.all() else ~many
         self.tested = np.zeros(fa, dtype=bool)
 
     def _counts(self, idx: np.ndarray) -> np.ndarray:
-        """Class counts of every (active feature, value) among the cases ``idx`` (flat)."""
+        """Class counts of every (active feature, value) among the cases ``idx`` (class-major)."""
         zn = self.z[idx]
-        zn += self.y[idx][:, None]
-        return np.bincount(zn.ravel(), minlength=self.size)
+        zn += (self.y[idx] * self.n_fv)[:, None]
+        return np.bincount(zn.ravel(), minlength=self.n_fv * self.C)
 
     def _best(self, counts: np.ndarray, dist: np.ndarray) -> int | None:
         """The active-feature position C4.5 would split on (from ``_counts``), or None."""
-        s = _scores(counts.astype(np.float64).reshape(-1, self.C), self.starts, dist, self.m)
+        s = _scores(counts.reshape(self.C, -1), self.starts, dist, self.m, self.xlx)
         valid = s["valid"] & ~self.tested
         possible = valid & self.in_average
         if not possible.any():
@@ -228,10 +244,12 @@ class _Builder:
         return bool(dist.max() == n or n < 2 * self.m or not len(self.active) or (
             self.max_depth is not None and depth >= self.max_depth))
 
-    def grow(self, idx: np.ndarray, depth: int, counts: np.ndarray | None = None) -> _Node:
-        """Grow the subtree of cases ``idx``; ``counts`` are their ``_counts`` if known."""
-        dist = np.bincount(self.y[idx], minlength=self.C).astype(np.float64)
+    def grow(self, idx: np.ndarray, depth: int, dist: np.ndarray | None = None,
+             counts: np.ndarray | None = None) -> _Node:
+        """Grow the subtree of cases ``idx`` (class counts ``dist``, ``_counts`` if known)."""
         n = len(idx)
+        if dist is None:
+            dist = np.bincount(self.y[idx], minlength=self.C).astype(np.float64)
         node = _Node(dist, int(dist.argmax()), n)  # most frequent class, lowest on ties
         if self._stops(dist, n, depth):
             return node
@@ -243,14 +261,16 @@ class _Builder:
         feature = int(self.active[pos])
         col = self.codes[idx, feature]
         order = idx[np.argsort(col, kind="stable")]
-        sizes = np.bincount(col, minlength=int(self.n_values[feature]))
+        k = int(self.n_values[feature])
+        sizes = np.bincount(col, minlength=k)
+        dists = np.bincount(col * self.C + self.y[idx], minlength=k * self.C).reshape(k, self.C)
+        dists = dists.astype(np.float64)
         bounds = np.concatenate([[0], np.cumsum(sizes)])
         subs = [order[bounds[v]:bounds[v + 1]] for v in range(len(sizes))]
         # the largest branch's counts are the node's minus the others' (integers: exact)
         big = int(sizes.argmax())
         known: list[np.ndarray | None] = [None] * len(subs)
-        big_dist = np.bincount(self.y[subs[big]], minlength=self.C)
-        if not self._stops(big_dist, len(subs[big]), depth + 1):
+        if not self._stops(dists[big], len(subs[big]), depth + 1):
             rest = np.zeros_like(counts)
             for v, sub in enumerate(subs):
                 if v != big and len(sub):
@@ -261,7 +281,7 @@ class _Builder:
         children = []
         for v, sub in enumerate(subs):
             if len(sub):
-                children.append(self.grow(sub, depth + 1, known[v]))
+                children.append(self.grow(sub, depth + 1, dists[v], known[v]))
             else:
                 children.append(_Node(dist.copy(), node.cls, 0))
         self.tested[pos] = False
@@ -270,34 +290,64 @@ class _Builder:
             node.feature, node.children, node.errors = feature, children, tree_errors
         return node
 
-    def estimate(self, node: _Node, idx: np.ndarray, update: bool, cf: float,
-                 raising: bool) -> float:
-        """C4.5's ``EstimateErrors``: pessimistic errors of ``node`` on cases ``idx``.
+    def prune(self, root: _Node, idx: np.ndarray, cf: float, raising: bool) -> None:
+        """Prune the tree grown on cases ``idx`` in place (C4.5's ``EstimateErrors``)."""
+        self.cf, self.raising = cf, raising
+        self._estimates: dict[tuple[int, float], float] = {}
+        self._prune(root, idx)
 
-        With ``update`` the subtree is pruned in place (and its class counts refreshed).
+    def _prune(self, node: _Node, idx: np.ndarray, dist: np.ndarray | None = None,
+               again: bool = False) -> float:
+        """Prune ``node``'s subtree on cases ``idx`` (class counts ``dist``); its errors.
+
+        Afterwards every node of the subtree holds the counts of the cases that reach it and,
+        in ``errors``, its pessimistic errors on them, which ``_what_if`` relies on.  A raised
+        branch is pruned ``again`` on a superset of its cases; a node whose cases stay the
+        same is left as it is (pruning it again would change nothing).
         """
         n = len(idx)
         if n == 0:
             return 0.0
-        if not update and node.children is not None:  # a what-if pass needs only the branches
-            return self._branches(node, idx, False, cf, raising, None, 0)[0]
-        dist = np.bincount(self.y[idx], minlength=self.C).astype(np.float64)
-        cls, leaf = self._leaf(dist.tolist(), n, node.cls, cf)
-        if not update:  # a leaf in a what-if pass
-            return leaf
+        if again and n == node.n:
+            return node.errors
+        if dist is None:
+            dist = np.bincount(self.y[idx], minlength=self.C).astype(np.float64)
+        cls, leaf = self._leaf(dist.tolist(), n, node.cls)
         node.dist, node.cls, node.n = dist, cls, n
         if node.children is None:
             node.errors = leaf
             return leaf
-        tree, largest = self._branches(node, idx, True, cf, raising, dist, cls)
-        branch = (self.estimate(node.children[largest], idx, False, cf, raising) if raising
-                  else math.inf)
+        col = self.codes[idx, node.feature]
+        k, C = len(node.children), self.C
+        rows = np.bincount(col * C + self.y[idx], minlength=k * C).reshape(k, C)
+        sizes = rows.sum(axis=1).tolist()
+        rows = rows.astype(np.float64)
+        order = idx[col.argsort(kind="stable")]
+        tree, largest, most, begin = 0.0, 0, -1, 0
+        for v, child in enumerate(node.children):
+            start = begin
+            begin += sizes[v]
+            if sizes[v]:
+                if sizes[v] >= most:  # C4.5 and J48 keep the last of equally large ones
+                    largest, most = v, sizes[v]
+                tree += self._prune(child, order[start:begin], rows[v], again)
+            elif self.variant == "j48":  # J48: an empty leaf follows its parent
+                child.dist, child.cls = dist.copy(), cls
+        branch = math.inf
+        if self.raising:  # the largest branch on all the cases: its own plus the others'
+            big = node.children[largest]
+            if big.children is None:  # a leaf: it would hold the node's counts
+                branch = self._leaf(dist.tolist(), n, big.cls)[1]
+            else:
+                start = sum(sizes[:largest])
+                others = np.concatenate([order[:start], order[start + most:]])
+                branch = self._what_if(big, others)
         if leaf <= branch + 0.1 and leaf <= tree + 0.1:
             node.make_leaf()
             node.errors = leaf
         elif branch <= tree + 0.1:
             raised = node.children[largest]
-            self.estimate(raised, idx, True, cf, raising)
+            self._prune(raised, idx, dist, True)
             node.feature, node.children = raised.feature, raised.children
             node.dist, node.cls, node.n = raised.dist, raised.cls, raised.n
             node.errors = raised.errors
@@ -305,55 +355,59 @@ class _Builder:
             node.errors = tree
         return node.errors
 
-    def _leaf(self, counts: Sequence[float], n: int, cls: int, cf: float
-              ) -> tuple[int, float]:
+    def _what_if(self, node: _Node, extra: np.ndarray) -> float:
+        """Pessimistic errors of the pruned subtree ``node`` on its own cases plus ``extra``.
+
+        C4.5 routes all the cases through the subtree afresh.  The result is the same when
+        each node's own class counts are added to those of the extra cases that reach it, and
+        a node that no extra case reaches keeps the errors ``_prune`` left there (the sums
+        run over the same branches in the same order), so only the extra cases are routed.
+        """
+        if not len(extra):
+            return node.errors
+        C = self.C
+        if node.children is None:
+            return self._leaf_plus(node, np.bincount(self.y[extra], minlength=C).tolist())
+        col = self.codes[extra, node.feature]
+        k = len(node.children)
+        rows = np.bincount(col * C + self.y[extra], minlength=k * C).reshape(k, C).tolist()
+        order = None
+        tree, begin = 0.0, 0
+        for v, child in enumerate(node.children):
+            nv, start = sum(rows[v]), begin
+            begin += nv
+            if not nv:
+                if child.n:
+                    tree += child.errors
+            elif child.children is None:
+                tree += self._leaf_plus(child, rows[v])
+            else:
+                if order is None:
+                    order = extra[col.argsort(kind="stable")]
+                tree += self._what_if(child, order[start:begin])
+        return tree
+
+    def _leaf_plus(self, leaf: _Node, extra: list[int]) -> float:
+        """Pessimistic errors of ``leaf`` on its own cases plus cases of class counts ``extra``."""
+        own = leaf.dist.tolist() if leaf.n else [0.0] * self.C
+        counts = [a + b for a, b in zip(own, extra, strict=True)]
+        return self._leaf(counts, leaf.n + sum(extra), leaf.cls)[1]
+
+    def _leaf(self, counts: list[float], n: int, cls: int) -> tuple[int, float]:
         """A leaf's class and pessimistic errors on ``n`` cases with class ``counts``.
 
         C4.5 keeps the leaf's class ``cls`` on a tie; J48 reads the most frequent class
-        afresh (lowest index on ties).
+        afresh (lowest index on ties).  Estimates are cached by ``(n, errors)``.
         """
         top = max(counts)
         if not (self.variant == "c4.5" and counts[cls] >= top):
             cls = counts.index(top)
-        leaf = float(n - counts[cls])
-        return cls, leaf + add_errors(n, leaf, cf, self.variant)
-
-    def _branches(self, node: _Node, idx: np.ndarray, update: bool, cf: float, raising: bool,
-                  dist: np.ndarray | None, cls: int) -> tuple[float, int]:
-        """The summed estimates of ``node``'s branches on ``idx``, and its largest branch.
-
-        A what-if pass (not ``update``) scores leaf branches from one class count of all
-        branches instead of one count per leaf, in plain Python (a handful of classes); the
-        sum is taken in the same order either way, so the result is the same.
-        """
-        assert node.children is not None
-        col = self.codes[idx, node.feature]
-        k, C = len(node.children), self.C
-        rows: list[list[int]] | None = None
-        if update:
-            sizes = np.bincount(col, minlength=k).tolist()
-        else:
-            rows = np.bincount(col * C + self.y[idx], minlength=k * C).reshape(k, C).tolist()
-            sizes = [sum(r) for r in rows]
-        order = None
-        if update or any(child.children is not None for child in node.children):
-            order = idx[col.argsort(kind="stable")]
-        tree, largest, most, begin = 0.0, 0, -1, 0
-        for v, child in enumerate(node.children):
-            nv, start = sizes[v], begin
-            begin += nv
-            if nv:
-                if nv >= most:  # both keep the last of equally large branches
-                    largest, most = v, nv
-                if rows is not None and child.children is None:
-                    tree += self._leaf(rows[v], nv, child.cls, cf)[1]
-                else:
-                    assert order is not None
-                    tree += self.estimate(child, order[start:begin], update, cf, raising)
-            elif update and self.variant == "j48":  # J48: an empty leaf follows its parent
-                assert dist is not None
-                child.dist, child.cls = dist.copy(), cls
-        return tree, largest
+        e = float(n - counts[cls])
+        key = (n, e)
+        est = self._estimates.get(key)
+        if est is None:
+            est = self._estimates[key] = e + add_errors(n, e, self.cf, self.variant)
+        return cls, est
 
 
 class C45Classifier(ClassifierMixin, BaseEstimator):
@@ -422,7 +476,7 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
         idx = np.arange(len(y_codes), dtype=np.intp)
         root = builder.grow(idx, 0)
         if self.confidence is not None:
-            builder.estimate(root, idx, True, float(self.confidence), bool(self.subtree_raising))
+            builder.prune(root, idx, float(self.confidence), bool(self.subtree_raising))
         self._flatten(root)
         return self
 

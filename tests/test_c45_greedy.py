@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -162,8 +163,14 @@ def test_deterministic_and_random_state_shuffles_folds():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_fast_path_equals_plain_algorithm(params, seed):
     X, y, episodes = random_data(n=400, p=8, key=(1, 4, 6), seed=seed)
-    fast = C45Greedy(cv=5, fast=True, **params).fit(X, y, episodes=episodes)
-    plain = C45Greedy(cv=5, fast=False, **params).fit(X, y, episodes=episodes)
+    with warnings.catch_warnings(record=True) as fast_warned:
+        warnings.simplefilter("always")
+        fast = C45Greedy(cv=5, fast=True, **params).fit(X, y, episodes=episodes)
+    with warnings.catch_warnings(record=True) as plain_warned:
+        warnings.simplefilter("always")
+        plain = C45Greedy(cv=5, fast=False, **params).fit(X, y, episodes=episodes)
+    # some of these problems give no gain (all kept, with a warning): both paths must agree
+    assert [str(w.message) for w in fast_warned] == [str(w.message) for w in plain_warned]
     assert np.array_equal(fast.get_support(), plain.get_support())
     drop = ("seconds", "evaluations")
     assert ([{k: v for k, v in e.items() if k not in drop} for e in fast.trace_]

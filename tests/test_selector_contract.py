@@ -30,8 +30,9 @@ def _seeded(est):
     return est
 
 
-#: constructor parameters for selectors that need some (``features`` keeps the names given)
-PARAMS: dict[str, dict] = {"features": {"names": [0]}}
+#: constructor parameters for selectors that need some (``features`` keeps the names given;
+#: the adapter's default SelectKBest keeps 10 features, every feature of the small tables)
+PARAMS: dict[str, dict] = {"features": {"names": [0]}, "sklearn": {"params": {"k": 2}}}
 #: selectors that do not learn from the demonstrations, with the reason
 NOT_LEARNING = {"features": "keeps the features it is given (tested in test_named_features)"}
 
@@ -53,6 +54,8 @@ def test_the_registry_has_selectors():
     assert "all" in names and "c45-greedy" in names
 
 
+# the checks feed random data, where c45-greedy rightly warns that no feature can be judged
+@pytest.mark.filterwarnings("ignore::afd_bench.errors.SelectionWarning")
 @parametrize_with_checks(SELECTORS, expected_failed_checks=_expected_failures)
 def test_scikit_learn_estimator_checks(estimator, check):
     check(estimator)
