@@ -410,3 +410,10 @@ def test_cfs_voting_finds_the_key_cells_in_the_teachers_play(seed):
 def test_c45_greedy_finds_the_key_cells_in_the_teachers_play(seed):
     kept = kept_features("c45-greedy", teachers_demos(seed))
     assert set(F.KEY_FEATURES) <= set(kept) and len(kept) <= 15, kept
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_c45_greedy_as_the_paper_ran_it_finds_the_key_cells(seed):
+    # the paper's Frogger setup: a Cfs prefilter, then elimination with C4.5 trees (seconds)
+    kept = kept_features("c45-greedy", teachers_demos(seed), prefilter="cfs", tree="c45")
+    assert set(F.KEY_FEATURES) <= set(kept) and len(kept) <= 15, kept

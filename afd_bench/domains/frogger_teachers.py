@@ -41,10 +41,13 @@ Strategy
     from the screen edges, where wrapped cars arrive unseen.  Different teachers follow
     different but valid strategies, so the pooled demonstrations are not one policy.  Ten
     of the fourteen run ahead of a car along the lane, three dash up and only the careful
-    ``t01`` steps back.  A runner answers the cells beside the frog at every step the car
-    follows it, a player stepping back only once; with eight players stepping back (an
-    earlier calibration) that trace was so thin that C4.5-greedy dropped ``X1l`` in every
-    seed.
+    ``t01`` steps back; only ``t01`` also watches further along its lane than the cell
+    beside the frog.  A runner answers the cells beside the frog at every step the car
+    follows it, a player stepping back only once, and a player watching two cells out
+    answers the car a step early, in ``X2l``/``X2r``.  That trace decides whether
+    C4.5-greedy keeps ``X1l`` and ``X1r``: with eight players stepping back (an earlier
+    calibration) it dropped ``X1l`` in every seed, and with three runners watching two or
+    three cells out it kept both in 12 of 20 demo sets (now 16 of 20).
 Session (``episodes``)
     How many games the teacher plays in its 10-minute session (4-7 minutes of play at 7
     steps per second; fast, reckless players fit more games in).
@@ -56,13 +59,13 @@ along the rows where a teacher looks further or watches its lane; the row the fr
 
 Calibration (measured; ``t01`` is the careful best player):
 
-- success over 2,000 games each: t01 55%, the others 33-53% (the paper: 31-55%);
+- success over 2,000 games each: t01 55%, the others 32-53% (the paper: 31-55%);
 - demo sets after ``successful()`` and ``drop_idle`` with ``Frogger.idle_keep = 2`` (runs of
   idle samples cut to their first two, the paper's "redundant samples caused by the player not
-  pressing keys while thinking or taking a small break"), seeds 0-4: all teachers 476-514
-  demonstrations and 10,540-11,620 samples -- the paper: 464 and 17,221, so our games are
+  pressing keys while thinking or taking a small break"), seeds 0-4: all teachers 489-517
+  demonstrations and 10,350-11,150 samples -- the paper: 464 and 17,221, so our games are
   shorter (about 22 samples each against the paper's 37); per teacher sd 11-14 demonstrations
-  and 190-270 samples (the paper 9.3 and 274).  The measured best teacher is t01 in two of
+  and 175-221 samples (the paper 9.3 and 274).  The measured best teacher is t01 in two of
   five seeds (24-28 demonstrations, 1,040-1,250 samples; the paper 24 and 1,252); the others'
   rates are within its sampling noise over a 40-game session;
 - see the README for direct LfD, AfD and the selectors' choices on these sets.
@@ -350,8 +353,8 @@ _TEACHERS: tuple[tuple[str, str, str, dict[str, Any]], ...] = (
      dict(lag=(0.15, 0.42, 0.43), look=2, watch=1, dodge="run", situational=True,
           hesitate=0.4, pause=7.0, wander=0.55, walk=5.0, lapse=0.02, slip=0.01,
           episodes=45)),
-    ("t06", "hesitant", "waits to see every move land, watches far along its lane",
-     dict(lag=(0.3, 0.45, 0.25), look=2, watch=3, dodge="run", trust=False, hesitate=0.2,
+    ("t06", "hesitant", "waits to see every move land",
+     dict(lag=(0.35, 0.45, 0.2), look=2, watch=1, dodge="run", trust=False, hesitate=0.2,
           pause=5.0, wander=0.15, walk=3.0, lapse=0.01, slip=0.01, episodes=64)),
     ("t07", "runner", "runs ahead of cars along the lane",
      dict(lag=(0.18, 0.4, 0.42), look=2, watch=1, dodge="run", situational=True,
@@ -366,15 +369,15 @@ _TEACHERS: tuple[tuple[str, str, str, dict[str, Any]], ...] = (
           hesitate=0.35, pause=5.0, wander=0.3, walk=3.0, lapse=0.02, slip=0.01, eager=0.1,
           episodes=121)),
     ("t10", "slow", "slow reactions, compensates by looking far ahead",
-     dict(lag=(0.13, 0.4, 0.47), look=3, watch=2, dodge="run", situational=True,
-          hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.02, slip=0.01,
+     dict(lag=(0.13, 0.4, 0.47), look=3, watch=1, dodge="run", situational=True,
+          hesitate=0.45, pause=7.0, wander=0.35, walk=4.0, lapse=0.035, slip=0.01,
           episodes=60)),
     ("t11", "edgy", "ignores the screen edges, runs ahead of cars",
      dict(lag=(0.17, 0.4, 0.43), look=2, watch=1, dodge="run", edge_aware=False,
           situational=True, hesitate=0.4, pause=6.0, wander=0.35, walk=3.0, lapse=0.01,
           slip=0.01, episodes=84)),
     ("t12", "distracted", "takes long breaks anywhere on a bank, mis-presses keys",
-     dict(lag=(0.36, 0.42, 0.22), look=2, watch=2, dodge="run", trust=False, hesitate=0.15,
+     dict(lag=(0.36, 0.42, 0.22), look=2, watch=1, dodge="run", trust=False, hesitate=0.15,
           pause=6.0, wander=0.2, walk=3.0, lapse=0.01, slip=0.03, episodes=44)),
     ("t13", "impatient", "goes up before looking properly, double presses",
      dict(lag=(0.3, 0.35, 0.35), look=2, watch=1, dodge="dash", situational=True,
