@@ -186,7 +186,7 @@ def _seeds(ss: np.random.SeedSequence, stream: int, n: int) -> tuple[int, ...]:
 def seed_selector(selector: Any, ss: np.random.SeedSequence) -> Any:
     """Give ``selector`` a ``random_state`` drawn from the run's seed, unless one was set.
 
-    Selectors with random choices (CV shuffles, tie breaks) then repeat run for run, and the
+    Selectors with random choices (shuffled CV folds) then repeat run for run, and the
     command line's ``select`` picks what ``compare`` picks for the same seed.
     """
     params = selector.get_params(deep=False) if hasattr(selector, "get_params") else {}
@@ -264,9 +264,9 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
                      selector_trace=jsonable(trace),
                      curve=[p.to_json() for p in learned.curve],
                      info=jsonable({**learned.info, **policy_score,
-                                     **({"best_teacher": demos.info["best_teacher"]}
-                                        if demos is not None and "best_teacher" in demos.info
-                                        else {})}),
+                                    **({"best_teacher": demos.info["best_teacher"]}
+                                       if demos is not None and "best_teacher" in demos.info
+                                       else {})}),
                      provenance=provenance(spec))
 
 
