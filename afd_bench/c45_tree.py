@@ -207,12 +207,22 @@ class _Builder:
         many = n_values[self.active] >= 0.3 * n
         self.in_average = np.ones(fa, dtype=bool) if many.all() else ~many
         self.tested = np.zeros(fa, dtype=bool)
+        # pruning settings and its cache of leaf estimates (set by ``prune``)
+        self.cf, self.raising = 0.25, True
+        self._estimates: dict[tuple[int, float], float] = {}
 
     def _counts(self, idx: np.ndarray) -> np.ndarray:
         """Class counts of every (active feature, value) among the cases ``idx`` (class-major)."""
         zn = self.z[idx]
         zn += (self.y[idx] * self.n_fv)[:, None]
         return np.bincount(zn.ravel(), minlength=self.n_fv * self.C)
+
+    def _by_branch(self, idx: np.ndarray, feature: int, k: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """``feature``'s values among the cases ``idx``, and the class counts per value (k x C)."""
+        col = self.codes[idx, feature]
+        rows = np.bincount(col * self.C + self.y[idx], minlength=k * self.C)
+        return col, rows.reshape(k, self.C)
 
     def _best(self, counts: np.ndarray, dist: np.ndarray) -> int | None:
         """The active-feature position C4.5 would split on (from ``_counts``), or None."""
@@ -259,12 +269,10 @@ class _Builder:
         if pos is None:
             return node
         feature = int(self.active[pos])
-        col = self.codes[idx, feature]
+        col, rows = self._by_branch(idx, feature, int(self.n_values[feature]))
         order = idx[np.argsort(col, kind="stable")]
-        k = int(self.n_values[feature])
-        sizes = np.bincount(col, minlength=k)
-        dists = np.bincount(col * self.C + self.y[idx], minlength=k * self.C).reshape(k, self.C)
-        dists = dists.astype(np.float64)
+        sizes = rows.sum(axis=1)
+        dists = rows.astype(np.float64)
         bounds = np.concatenate([[0], np.cumsum(sizes)])
         subs = [order[bounds[v]:bounds[v + 1]] for v in range(len(sizes))]
         # the largest branch's counts are the node's minus the others' (integers: exact)
@@ -293,7 +301,7 @@ class _Builder:
     def prune(self, root: _Node, idx: np.ndarray, cf: float, raising: bool) -> None:
         """Prune the tree grown on cases ``idx`` in place (C4.5's ``EstimateErrors``)."""
         self.cf, self.raising = cf, raising
-        self._estimates: dict[tuple[int, float], float] = {}
+        self._estimates = {}
         self._prune(root, idx)
 
     def _prune(self, node: _Node, idx: np.ndarray, dist: np.ndarray | None = None,
@@ -317,9 +325,7 @@ class _Builder:
         if node.children is None:
             node.errors = leaf
             return leaf
-        col = self.codes[idx, node.feature]
-        k, C = len(node.children), self.C
-        rows = np.bincount(col * C + self.y[idx], minlength=k * C).reshape(k, C)
+        col, rows = self._by_branch(idx, node.feature, len(node.children))
         sizes = rows.sum(axis=1).tolist()
         rows = rows.astype(np.float64)
         order = idx[col.argsort(kind="stable")]
@@ -365,12 +371,10 @@ class _Builder:
         """
         if not len(extra):
             return node.errors
-        C = self.C
         if node.children is None:
-            return self._leaf_plus(node, np.bincount(self.y[extra], minlength=C).tolist())
-        col = self.codes[extra, node.feature]
-        k = len(node.children)
-        rows = np.bincount(col * C + self.y[extra], minlength=k * C).reshape(k, C).tolist()
+            return self._leaf_plus(node, np.bincount(self.y[extra], minlength=self.C).tolist())
+        col, counts = self._by_branch(extra, node.feature, len(node.children))
+        rows = counts.tolist()
         order = None
         tree, begin = 0.0, 0
         for v, child in enumerate(node.children):

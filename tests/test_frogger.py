@@ -390,10 +390,11 @@ def teachers_demos(seed):
 
 
 def kept_features(selector, demos, **params):
+    from afd_bench.experiment import fit_selector
     from afd_bench.plugins import build
 
     sel = build("selector", selector, params)
-    sel.fit(demos.features_frame, demos.y, groups=demos.teachers, episodes=demos.episode_ids)
+    fit_selector(sel, demos)  # as a run fits it
     return [demos.feature_names[i] for i in np.flatnonzero(sel.get_support())]
 
 
