@@ -80,8 +80,9 @@ def test_nothing_learnable_keeps_every_feature():
     rng = np.random.default_rng(2)
     X = rng.integers(0, 3, size=(400, 5))
     y = rng.integers(0, 2, size=400)  # actions independent of the state
+    # one split: the pre-pruned trees stay stumps and score exactly the majority's accuracy
     with pytest.warns(SelectionWarning, match="no better than the most frequent action"):
-        sel = C45Greedy().fit(X, y, episodes=np.arange(400) // 20)
+        sel = C45Greedy(repeats=1).fit(X, y, episodes=np.arange(400) // 20)
     assert sel.get_support().all()
     assert "majority" in sel.trace_[0]["note"]
 
@@ -119,14 +120,15 @@ def test_trace_scores_and_subsets():
     assert sizes == list(range(6, 6 - len(accepted) - 1, -1))
     last = sel.subsets_[sizes[-1]]
     assert last["feature_names"] == tuple(trace[-1]["remaining"])
-    assert len(last["cv_scores"]) == 10 and last["avg_score"] == sel.scores_[-1]
+    assert sel.repeats_ == 4  # "auto": ceil(5000 / 1600) splits of 10 folds
+    assert len(last["cv_scores"]) == 40 and last["avg_score"] == sel.scores_[-1]
 
 
 def test_folds_group_by_episode_then_by_teacher():
     n = 300
     episodes = np.repeat(np.arange(30), 10)
     teachers = np.repeat(np.arange(3), 100)
-    sel = C45Greedy(cv=10)
+    sel = C45Greedy(cv=10, repeats=1)
     folds = sel._folds(n, teachers, episodes)
     assert len(folds) == 10
     seen = np.zeros(n, dtype=int)
@@ -140,6 +142,36 @@ def test_folds_group_by_episode_then_by_teacher():
         assert len(set(teachers[te])) == 1 and not set(teachers[tr]) & set(teachers[te])
     with pytest.raises(ValueError, match="at least 2 episodes"):
         sel._folds(n, None, np.zeros(n))
+
+
+def test_repeated_folds_each_partition_the_samples():
+    n = 300
+    episodes = np.repeat(np.arange(30), 10)
+    once = C45Greedy(repeats=1)._folds(n, None, episodes)
+    sel = C45Greedy()  # "auto": ceil(5000 / 300) = 17 splits, capped at 5
+    folds = sel._folds(n, None, episodes)
+    assert sel.repeats_ == 5 and len(folds) == 50
+    assert all(np.array_equal(u[1], v[1]) for u, v in zip(once, folds[:10], strict=True))
+    tests = []
+    for r in range(5):
+        seen = np.zeros(n, dtype=int)
+        split = folds[10 * r:10 * (r + 1)]
+        for tr, te in split:
+            seen[te] += 1
+            assert not set(episodes[tr]) & set(episodes[te])
+        assert (seen == 1).all()
+        tests.append(sorted(tuple(sorted(set(episodes[te]))) for _, te in split))
+    assert len(set(map(tuple, tests))) == 5  # five different assignments of episodes to folds
+    assert len(C45Greedy(repeats=3)._folds(n, None, episodes)) == 30
+    big = C45Greedy()
+    big._folds(6000, None, np.arange(6000) // 20)
+    assert big.repeats_ == 1
+    one_a_fold = C45Greedy()  # 4 teachers, no episodes: 4 folds of one group, nothing to shuffle
+    assert len(one_a_fold._folds(n, np.arange(n) % 4, None)) == 4 and one_a_fold.repeats_ == 1
+    for bad in (0, -1, 1.5, "many"):
+        with pytest.raises(ValueError, match="repeats must be 'auto' or an integer >= 1"):
+            C45Greedy(repeats=bad).fit(np.zeros((40, 2), dtype=int), np.arange(40) % 2,
+                                       episodes=np.arange(40) // 4)
 
 
 def test_deterministic_and_random_state_shuffles_folds():

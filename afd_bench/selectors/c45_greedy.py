@@ -13,7 +13,7 @@ with ties broken by column order and pre-pruning by a significance test (``split
 ``tree="c45"`` uses ``afd_bench.c45_tree.C45Classifier`` through fit/predict instead (every
 candidate is evaluated; ``fast`` does not apply).
 
-**Relative accuracy.**  Accuracy is pooled over the folds (correct test predictions / samples).
+**Relative accuracy.**  Accuracy is pooled over the folds (correct / all test predictions).
 ``gain(S) = acc(S) - acc_majority``, where ``acc_majority`` is the pooled accuracy of always
 predicting each training fold's most frequent action.  Dropping ``g`` from the current set
 ``S`` costs ``(gain(S) - gain(S - g)) / gain(S)`` against the current set and
@@ -31,6 +31,18 @@ set and of each candidate's drop -- so the costs, choices, trace (but ``evaluati
 re-grows only what a drop can change: with the default pre-pruning a 17,000 x 306 table takes
 about a minute (``benchmarks/bench_c45_greedy.py``) and a 1,500 x 15 one is 18x faster than
 the plain path.
+
+**Repeated cross-validation** (``repeats``).  One 10-fold split of a small demo set is a
+noisy judge: on one teacher's 700-1,300 samples the drop that scores best among hundreds
+often wins by a few lucky folds, and which key cells survive changed with the fold
+assignment.  So every subset is scored on ``repeats`` fold assignments of the same groups,
+pooled: the first is the usual one, the others are shuffled with seeds drawn from
+``random_state``.  WEKA's ``WrapperSubsetEval`` repeats its cross-validation too (up to five
+times, while the repeats' spread exceeds 1% of their mean); here the count is fixed per fit,
+so that all subsets of a run are judged on the same splits.  ``"auto"`` repeats as often as
+it takes for a score to rest on about ``AUTO_TEST_PREDICTIONS`` test predictions, at most
+``MAX_REPEATS`` times: one split for the 11,000 samples of Frogger's all-teachers demo set,
+five for one teacher's.  With one fold per group every split is the same: no repeats.
 
 With ``n_jobs`` the first round (every tree grown from nothing: most of the work) runs the
 folds in parallel; the plain path runs each round's candidates in parallel.
@@ -59,6 +71,11 @@ from afd_bench.selectors.entropy_trees import (
     remote_round,
 )
 
+#: ``repeats="auto"``: repeat the cross-validation until a subset's score pools about this many
+#: test predictions (``ceil(AUTO_TEST_PREDICTIONS / n)`` splits, at most ``MAX_REPEATS``)
+AUTO_TEST_PREDICTIONS = 5000
+MAX_REPEATS = 5
+
 
 def _fit_predict(est: Any, X: np.ndarray, y: np.ndarray, folds: Folds, cols: np.ndarray
                  ) -> np.ndarray:
@@ -80,13 +97,16 @@ class C45Greedy(DemoSelector):
         tol_total: Largest relative-accuracy cost against the full (or prefiltered) set.
         cv: Number of folds, grouped by episode (``GroupKFold`` on ``episodes``; else on
             ``groups``; else 20 contiguous blocks); with fewer groups, one fold per group.
+        repeats: How many fold assignments score each subset (an integer >= 1), or
+            ``"auto"`` (see the module docstring).
         tree: ``"cart"`` (this module's entropy tree) or ``"c45"``
             (``afd_bench.c45_tree.C45Classifier``).
         max_depth: Depth limit of the trees (None: unlimited).
         min_samples_leaf: Fewest training samples in a leaf.
         split_alpha: Significance level of the pre-pruning test (``"cart"``); None: no test.
         random_state: None assigns groups to folds deterministically (by size); an int
-            shuffles the assignment with that seed.  Passed on to a ``"c45"`` tree that
+            shuffles the assignment with that seed.  Repeated splits are shuffled with
+            seeds drawn from it (from 0 when None).  Passed on to a ``"c45"`` tree that
             takes one, and to the prefilter.
         prefilter: Name of a registered selector (e.g. ``"cfs"``) or a selector instance,
             fitted first on the same data; elimination starts from its features and
@@ -106,19 +126,22 @@ class C45Greedy(DemoSelector):
         subsets_: mlxtend-style history keyed by subset size: ``feature_idx``,
             ``feature_names``, ``cv_scores`` (per-fold accuracy) and ``avg_score`` (pooled).
         accuracy_majority_: Pooled CV accuracy of the majority-class classifier.
+        repeats_: Fold assignments used (``cv_scores`` holds ``repeats_`` x folds entries).
         prefilter_support_: The prefilter's mask (all True without one).
     """
 
     name = "c45-greedy"
 
     def __init__(self, tol_step: float = 0.02, tol_total: float = 0.10, cv: int = 10,
-                 tree: str = "cart", max_depth: int | None = None, min_samples_leaf: int = 1,
+                 repeats: int | str = "auto", tree: str = "cart", max_depth: int | None = None,
+                 min_samples_leaf: int = 1,
                  split_alpha: float | None = 0.01, random_state: int | None = None,
                  prefilter: Any = None, fast: bool = True, n_jobs: int | None = None,
                  callback: Any = None):
         self.tol_step = tol_step
         self.tol_total = tol_total
         self.cv = cv
+        self.repeats = repeats
         self.tree = tree
         self.max_depth = max_depth
         self.min_samples_leaf = min_samples_leaf
@@ -139,6 +162,8 @@ class C45Greedy(DemoSelector):
                 raise ValueError(f"{label} must be a number >= 0, got {value!r}")
         if not integer(self.cv) or self.cv < 2:
             raise ValueError(f"cv must be an integer >= 2, got {self.cv!r}")
+        if self.repeats != "auto" and not (integer(self.repeats) and int(self.repeats) >= 1):
+            raise ValueError(f"repeats must be 'auto' or an integer >= 1, got {self.repeats!r}")
         if self.tree not in ("cart", "c45"):
             raise ValueError(f"tree must be 'cart' or 'c45', got {self.tree!r}")
         if not integer(self.min_samples_leaf) or self.min_samples_leaf < 1:
@@ -158,11 +183,23 @@ class C45Greedy(DemoSelector):
         if n_groups < 2:
             raise ValueError("c45-greedy needs at least 2 episodes (or groups) for grouped "
                              f"cross-validation, got {n_groups}")
-        shuffle = self.random_state is not None
-        gkf = GroupKFold(n_splits=min(int(self.cv), n_groups), shuffle=shuffle,
-                         random_state=self.random_state if shuffle else None)
-        return [(tr.astype(np.intp), te.astype(np.intp))
-                for tr, te in gkf.split(np.zeros((n, 1)), groups=fold_groups)]
+        n_splits = min(int(self.cv), n_groups)
+        if n_splits == n_groups:
+            repeats = 1  # one group a fold: every assignment is the same split
+        elif self.repeats == "auto":
+            repeats = min(MAX_REPEATS, -(-AUTO_TEST_PREDICTIONS // n))
+        else:
+            repeats = int(self.repeats)
+        self.repeats_ = repeats
+        given = None if self.random_state is None else int(self.random_state)
+        seeds = np.random.SeedSequence(given or 0).generate_state(repeats)
+        folds: Folds = []
+        for r in range(repeats):
+            state = given if r == 0 else int(seeds[r])  # the first split: as without repeats
+            gkf = GroupKFold(n_splits=n_splits, shuffle=state is not None, random_state=state)
+            folds += [(tr.astype(np.intp), te.astype(np.intp))
+                      for tr, te in gkf.split(np.zeros((n, 1)), groups=fold_groups)]
+        return folds
 
     def _start(self, X: np.ndarray, y: np.ndarray, groups: Any, episodes: Any) -> np.ndarray:
         if self.prefilter is None:
@@ -194,7 +231,8 @@ class C45Greedy(DemoSelector):
         self.prefilter_support_ = S.copy()
         majority = sum(int(np.count_nonzero(yc[te] == np.argmax(np.bincount(yc[tr]))))
                        for tr, te in folds)
-        self.accuracy_majority_ = majority / n
+        n_test = sum(len(te) for _, te in folds)  # n x repeats_
+        self.accuracy_majority_ = majority / n_test
         sizes = np.array([len(te) for _, te in folds], dtype=np.float64)
         evaluate = self._evaluator(codes, yc, len(classes), folds)
         self.trace_, self.subsets_, scores = [], {}, []
@@ -206,7 +244,7 @@ class C45Greedy(DemoSelector):
                          seconds=time.perf_counter() - t0)
             self.trace_.append(entry)
             if per_fold is not None:
-                scores.append(float(per_fold.sum()) / n)
+                scores.append(float(per_fold.sum()) / n_test)
                 self.subsets_[len(kept)] = {
                     "feature_idx": tuple(kept), "feature_names": tuple(entry["remaining"]),
                     "cv_scores": per_fold / sizes, "avg_score": scores[-1]}
@@ -215,15 +253,15 @@ class C45Greedy(DemoSelector):
 
         cur, _, n_eval = evaluate(S, [])
         full = here = int(cur.sum())
-        record({"round": 0, "dropped": None, "dropped_name": None, "accuracy": full / n,
+        record({"round": 0, "dropped": None, "dropped_name": None, "accuracy": full / n_test,
                 "cost_step": 0.0, "cost_total": 0.0, "accepted": True,
                 "evaluations": n_eval}, cur)
         if full <= majority:
             self.trace_[0]["note"] = "no gain over the majority classifier; nothing dropped"
             warnings.warn(
                 f"c45-greedy: the trees predict the actions no better than the most frequent "
-                f"action does ({full / n:.1%} against {majority / n:.1%} in cross-validation), "
-                f"so no feature can be judged; all {int(S.sum())} are kept",
+                f"action does ({full / n_test:.1%} against {majority / n_test:.1%} in "
+                f"cross-validation), so no feature can be judged; all {int(S.sum())} are kept",
                 SelectionWarning, stacklevel=3)
         rnd = 0
         while full > majority and S.sum() > 1:
@@ -236,7 +274,8 @@ class C45Greedy(DemoSelector):
             g, best = int(order[i]), int(totals[i])
             step = (here - best) / (here - majority) if here > majority else float("inf")
             total = (full - best) / (full - majority)
-            entry = {"round": rnd, "dropped": g, "dropped_name": names[g], "accuracy": best / n,
+            entry = {"round": rnd, "dropped": g, "dropped_name": names[g],
+                     "accuracy": best / n_test,
                      "cost_step": step, "cost_total": total,
                      "accepted": bool(step <= self.tol_step and total <= self.tol_total),
                      "evaluations": n_eval}
