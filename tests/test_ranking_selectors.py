@@ -12,6 +12,7 @@ from afd_bench.selectors.information import (
 )
 from afd_bench.selectors.mrmr import MRMRSelector
 from afd_bench.selectors.mutual_info import MutualInfoSelector
+from afd_bench.selectors.scoring import resolve_lookahead, smallest_prefix
 from afd_bench.selectors.sklearn import MlxtendSFS, SklearnSelector
 
 
@@ -44,6 +45,34 @@ def test_mutual_info_finds_relevant(seed):
     sel = MutualInfoSelector(random_state=0).fit(X, y, episodes=ep)
     assert selected(sel) == {0, 1}
     assert list(sel.ranking_[:2]) in ([0, 1], [1, 0])
+
+
+def test_auto_lookahead_grows_with_the_width():
+    assert [resolve_lookahead("auto", p) for p in (1, 4, 5, 10, 254)] == [2, 2, 3, 4, 16]
+    assert resolve_lookahead(7, 254) == 7
+    for bad in (0, -2, 1.5, "far", True):
+        with pytest.raises(ValueError, match="lookahead must be 'auto' or an integer >= 1"):
+            resolve_lookahead(bad, 10)
+    X, y, ep = two_feature_problem(0, copy=False)
+    with pytest.raises(ValueError, match="lookahead must be 'auto'"):
+        MutualInfoSelector(lookahead=0).fit(X, y, episodes=ep)
+    sel = MutualInfoSelector(random_state=0).fit(X, y, episodes=ep)  # scans k + auto prefixes
+    assert len(sel.trace_["prefixes"]) == sel.trace_["k"] + resolve_lookahead("auto", X.shape[1])
+
+
+def test_lookahead_finds_a_relevant_feature_past_a_plateau():
+    # 20 ranked features: the first two gain 0.30 over the majority, the feature ranked 6th
+    # adds 0.20 more; the full set overfits (gain 0.28).  Two prefixes past the cut stop on
+    # the plateau; ceil(sqrt(20)) = 5 reach the 6th.
+    def score(prefix):
+        return 0.3 + (0.3 if len(prefix) >= 2 else 0.1) + (0.2 if 5 in prefix else 0.0)
+
+    order = list(range(20))
+    short, trace = smallest_prefix(order, score, 0.28, 0.02, 0.3, lookahead=2)
+    assert short == 2 and len(trace) == 4
+    far, trace = smallest_prefix(order, score, 0.28, 0.02, 0.3,
+                                 lookahead=resolve_lookahead("auto", 20))
+    assert far == 6 and len(trace) == 11
 
 
 def test_mutual_info_is_not_redundancy_aware():

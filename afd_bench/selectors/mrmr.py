@@ -4,8 +4,9 @@ Greedy forward order on discrete mutual information: the first feature has the h
 I(X_j; action); each next one maximises relevance minus mean redundancy with those already
 chosen (``scheme="MID"``: I(X_j;y) - mean_s I(X_j;X_s)) or their quotient (``"MIQ"``).  The
 size is then cut like ``mutual-info``: the smallest prefix whose tree accuracy is within
-``tol`` relative accuracy of all features'.  A redundant copy of a chosen feature has
-redundancy equal to its relevance, so it sinks to the end of the order.
+``tol`` relative accuracy of the best seen, checked ``lookahead`` prefixes further.  A
+redundant copy of a chosen feature has redundancy equal to its relevance, so it sinks to the
+end of the order.
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ class MRMRSelector(RankingSelector):
     name = "mrmr"
 
     def __init__(self, *, scheme: str = "MID", tol: float = 0.02, cv: int = 10,
-                 max_features: int | None = None, lookahead: int = 2, min_samples_leaf: int = 1,
-                 max_depth: int | None = None, random_state: int | None = None):
+                 max_features: int | None = None, lookahead: int | str = "auto",
+                 min_samples_leaf: int = 1, max_depth: int | None = None,
+                 random_state: int | None = None):
         self.scheme = scheme
         self.tol = tol
         self.cv = cv

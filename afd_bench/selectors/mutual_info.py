@@ -2,7 +2,8 @@
 
 The discrete plug-in estimate I(X_j; action) in bits orders the features; the number kept
 is the smallest k whose cross-validated tree accuracy is within ``tol`` relative accuracy
-of all features' (``afd_bench.selectors.ranking``).  Ties in MI keep the original order.
+of the best seen, checked ``lookahead`` prefixes further (``"auto"``: ``ceil(sqrt(p))``;
+``afd_bench.selectors.ranking``).  Ties in MI keep the original order.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ class MutualInfoSelector(RankingSelector):
     name = "mutual-info"
 
     def __init__(self, *, tol: float = 0.02, cv: int = 10, max_features: int | None = None,
-                 lookahead: int = 2, min_samples_leaf: int = 1, max_depth: int | None = None,
-                 random_state: int | None = None):
+                 lookahead: int | str = "auto", min_samples_leaf: int = 1,
+                 max_depth: int | None = None, random_state: int | None = None):
         self.tol = tol
         self.cv = cv
         self.max_features = max_features

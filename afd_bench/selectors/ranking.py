@@ -3,7 +3,8 @@
 The size is chosen automatically, never tuned per domain: the smallest k whose first k
 features give a cross-validated decision-tree accuracy within ``tol`` relative accuracy of
 the best of all features and the prefixes scored, looking ``lookahead`` prefixes past the
-cut (see ``afd_bench.selectors.scoring.smallest_prefix``).  Folds are grouped by episode.
+cut (see ``afd_bench.selectors.scoring.smallest_prefix``; ``"auto"``, the default, looks
+``ceil(sqrt(p))`` further, at least 2: ``resolve_lookahead``).  Folds are grouped by episode.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from afd_bench.selectors.scoring import (
     default_tree,
     grouped_folds,
     majority_accuracy,
+    resolve_lookahead,
     smallest_prefix,
 )
 
@@ -27,6 +29,7 @@ class RankingSelector(DemoSelector):
         raise NotImplementedError  # pragma: no cover - interface
 
     def _select(self, X, y, groups, episodes):
+        lookahead = resolve_lookahead(self.lookahead, X.shape[1])
         order, scores = self._order(X, y)
         self.ranking_ = np.asarray(order, dtype=np.int64)
         self.scores_ = np.asarray(scores, dtype=float)
@@ -45,7 +48,7 @@ class RankingSelector(DemoSelector):
         full = cv_accuracy(X, y, range(X.shape[1]), folds, make)
         k, prefixes = smallest_prefix(list(order), lambda f: cv_accuracy(X, y, f, folds, make),
                                       full - base, self.tol, base, self.max_features,
-                                      self.lookahead)
+                                      lookahead)
         mask[np.asarray(order[:k], dtype=np.int64)] = True
         self.trace_ = {"order": [int(i) for i in order], "scores": [float(s) for s in scores],
                        "majority_accuracy": base, "full_accuracy": full, "prefixes": prefixes,

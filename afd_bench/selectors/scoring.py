@@ -9,6 +9,7 @@ reference's gain: ``gain(S) >= (1 - tol) * gain(ref)``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -64,6 +65,23 @@ def cv_accuracy(X: np.ndarray, y: np.ndarray, features: Sequence[int],
 def within(gain: float, reference: float, tol: float) -> bool:
     """Whether ``gain`` keeps at least ``1 - tol`` of ``reference`` (always true if ref <= 0)."""
     return reference <= 0 or gain >= (1.0 - tol) * reference
+
+
+def resolve_lookahead(lookahead: int | str, n_features: int) -> int:
+    """``lookahead`` as a count: ``"auto"`` is ``ceil(sqrt(n_features))``, at least 2.
+
+    A ranking can hold a relevant feature a few places behind features of another kind (on
+    Frogger, mutual information puts the cells that tell the frog's row between the key
+    cells, and mRMR's redundancy term pushes a lane's second car cell well down), so the
+    accuracy of the prefixes has plateaus.  Looking further on wider tables finds what lies
+    past a plateau at the price of a few more short prefixes, which fit fast.
+    """
+    if lookahead == "auto":
+        return max(2, math.isqrt(max(n_features - 1, 0)) + 1)
+    if isinstance(lookahead, bool) or not isinstance(lookahead, int | np.integer) \
+            or lookahead < 1:
+        raise ValueError(f"lookahead must be 'auto' or an integer >= 1, got {lookahead!r}")
+    return int(lookahead)
 
 
 def smallest_prefix(order: Sequence[int], score: Callable[[Sequence[int]], float],
