@@ -59,6 +59,11 @@ class DemoSelector(SelectorMixin, BaseEstimator):
         return tags
 
 
+def is_integer(value: Any) -> bool:
+    """Whether ``value`` is an int or a numpy integer (``True`` and ``False`` are not)."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
 def _as_codes(X: np.ndarray) -> np.ndarray:
     """Integer codes of discrete features: integers pass, other values are factorised per column.
 

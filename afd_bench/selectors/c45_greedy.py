@@ -62,7 +62,7 @@ from sklearn.model_selection import GroupKFold
 
 from afd_bench.errors import SelectionWarning
 from afd_bench.hookspecs import hookimpl
-from afd_bench.selectors.base import DemoSelector, cv_groups
+from afd_bench.selectors.base import DemoSelector, cv_groups, is_integer
 from afd_bench.selectors.entropy_trees import (
     Folds,
     FoldTrees,
@@ -153,23 +153,20 @@ class C45Greedy(DemoSelector):
         self.callback = callback
 
     def _check_params(self) -> None:
-        def integer(v: Any) -> bool:
-            return isinstance(v, int | np.integer) and not isinstance(v, bool)
-
         for label in ("tol_step", "tol_total"):
             value = getattr(self, label)
             if not isinstance(value, int | float) or not value >= 0:
                 raise ValueError(f"{label} must be a number >= 0, got {value!r}")
-        if not integer(self.cv) or self.cv < 2:
+        if not is_integer(self.cv) or self.cv < 2:
             raise ValueError(f"cv must be an integer >= 2, got {self.cv!r}")
-        if self.repeats != "auto" and not (integer(self.repeats) and int(self.repeats) >= 1):
+        if self.repeats != "auto" and not (is_integer(self.repeats) and int(self.repeats) >= 1):
             raise ValueError(f"repeats must be 'auto' or an integer >= 1, got {self.repeats!r}")
         if self.tree not in ("cart", "c45"):
             raise ValueError(f"tree must be 'cart' or 'c45', got {self.tree!r}")
-        if not integer(self.min_samples_leaf) or self.min_samples_leaf < 1:
+        if not is_integer(self.min_samples_leaf) or self.min_samples_leaf < 1:
             raise ValueError(f"min_samples_leaf must be an integer >= 1, got "
                              f"{self.min_samples_leaf!r}")
-        if self.max_depth is not None and (not integer(self.max_depth) or self.max_depth < 1):
+        if self.max_depth is not None and (not is_integer(self.max_depth) or self.max_depth < 1):
             raise ValueError(f"max_depth must be None or an integer >= 1, got {self.max_depth!r}")
         if self.split_alpha is not None and not 0 < self.split_alpha <= 1:
             raise ValueError(f"split_alpha must be None or in (0, 1], got {self.split_alpha!r}")
@@ -231,9 +228,9 @@ class C45Greedy(DemoSelector):
         self.prefilter_support_ = S.copy()
         majority = sum(int(np.count_nonzero(yc[te] == np.argmax(np.bincount(yc[tr]))))
                        for tr, te in folds)
-        n_test = sum(len(te) for _, te in folds)  # n x repeats_
-        self.accuracy_majority_ = majority / n_test
         sizes = np.array([len(te) for _, te in folds], dtype=np.float64)
+        n_test = int(sizes.sum())  # n x repeats_
+        self.accuracy_majority_ = majority / n_test
         evaluate = self._evaluator(codes, yc, len(classes), folds)
         self.trace_, self.subsets_, scores = [], {}, []
         t0 = time.perf_counter()

@@ -17,6 +17,8 @@ import numpy as np
 from sklearn.model_selection import GroupKFold
 from sklearn.tree import DecisionTreeClassifier
 
+from afd_bench.selectors.base import is_integer
+
 
 def grouped_folds(y: np.ndarray, groups: np.ndarray,
                   cv: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -78,8 +80,7 @@ def resolve_lookahead(lookahead: int | str, n_features: int) -> int:
     """
     if lookahead == "auto":
         return max(2, math.isqrt(max(n_features - 1, 0)) + 1)
-    if isinstance(lookahead, bool) or not isinstance(lookahead, int | np.integer) \
-            or lookahead < 1:
+    if not is_integer(lookahead) or int(lookahead) < 1:
         raise ValueError(f"lookahead must be 'auto' or an integer >= 1, got {lookahead!r}")
     return int(lookahead)
 
