@@ -4,11 +4,19 @@
 
     afd-bench --version
     afd-bench list [--json]
+    afd-bench describe domain|selector|solver|suite NAME [--json]
     afd-bench demos DOMAIN --teachers all|best|NAME --episodes N -o FILE [--seed S]
-    afd-bench select DEMOS --selector NAME [--param k=v ...] [--json]
+                    [--param k=v ...]
+    afd-bench select DEMOS --selector NAME [--param k=v ...] [--domain D]
+                     [--keep successful|all] [--keep-idle] [--json]
     afd-bench compare [SUITE] [--domain D --demos ... --selectors a,b --solvers x,y --seeds N]
                       [--scale quick|full] [-o DIR] [--jobs N | --dask ADDRESS] [--timeout S]
+                      [--keep successful|all] [--keep-idle] [--set KEY=VALUE ...]
     afd-bench report DIR [-o FILE] [--format html|md|csv|json]
+
+Every NAME goes through one construction path (``afd_bench.plugins.build``): registered
+names and ``prefix:argument`` forms (``gym:Taxi-v4``, ``sklearn:<dotted.path>``,
+``features:a,b``) work in every command, in suites and from Python (``afd_bench.run_grid``).
 
 Global options (before or after the command): ``--debug`` shows tracebacks, ``--no-plugins``
 skips third-party plugins (sets ``AFD_BENCH_DISABLE_PLUGINS=1``).  Errors are one line on
@@ -27,11 +35,12 @@ import tomllib
 import traceback
 import warnings
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 from afd_bench import __version__
 from afd_bench.errors import AfdBenchError, InputError, PluginError, did_you_mean
 from afd_bench.plugins import DISABLE_ENV, KINDS, PluginLoadWarning, load_plugins
+from afd_bench.progress import ProgressPrinter, score_text
 
 DEFAULT_OUTPUT = "afd-results"
 FORMATS = ("html", "md", "csv", "json")
@@ -76,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="episodes per teacher (default: the domain's default)")
     c.add_argument("-o", "--output", required=True, metavar="FILE",
                    help="the .csv or .parquet file to write")
+    c.add_argument("--param", action="append", default=[], metavar="K=V",
+                   help="a domain parameter; V is read as a TOML value (repeatable)")
     c.add_argument("--seed", type=int, default=0, metavar="S",
                    help="seed (the same recording as runs of this seed; default 0)")
     _global_options(c, suppress=True)
@@ -85,6 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--selector", required=True, metavar="NAME")
     c.add_argument("--param", action="append", default=[], metavar="K=V",
                    help="a selector parameter; V is read as a TOML value (repeatable)")
+    c.add_argument("--domain", metavar="D",
+                   help="the domain to check the file against (default: the one it records)")
+    _filter_options(c)
     c.add_argument("--seed", type=int, default=0, metavar="S",
                    help="seed for a selector's random_state (default 0)")
     c.add_argument("--json", action="store_true", help="print JSON")
@@ -109,6 +123,17 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler, tcp://host:8786")
     c.add_argument("--timeout", type=_positive_float, metavar="S",
                    help="seconds per run (overrides the suite)")
+    _filter_options(c)
+    c.add_argument("--set", action="append", default=[], metavar="K=V", dest="settings",
+                   help="override a setting: budget.episodes=5000, evaluation.every=20, "
+                        "selector.tol_step=0.01, solver.alpha=0.2, domain.max_steps=300, "
+                        "demo_episodes=10 (repeatable; V is read as TOML)")
+    _global_options(c, suppress=True)
+
+    c = sub.add_parser("describe", help="show a plugin's parameters (a domain's features)")
+    c.add_argument("kind", choices=KINDS, metavar="KIND", help=", ".join(KINDS))
+    c.add_argument("name", metavar="NAME")
+    c.add_argument("--json", action="store_true", help="print JSON")
     _global_options(c, suppress=True)
 
     c = sub.add_parser("report", help="write the report of an output folder")
@@ -119,6 +144,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="html, md, csv or json (default: from FILE's extension, else html)")
     _global_options(c, suppress=True)
     return p
+
+
+def _filter_options(c: argparse.ArgumentParser) -> None:
+    c.add_argument("--keep", choices=("successful", "all"), default=None,
+                   help="which episodes of the demonstrations to keep (default: successful "
+                        "where the domain measures success, else all)")
+    c.add_argument("--keep-idle", action="store_false", dest="drop_idle", default=None,
+                   help="keep redundant idle samples (default: drop them)")
 
 
 def _default_jobs() -> int:
@@ -172,8 +205,8 @@ def main(argv: list[str] | None = None) -> int:
         os.environ[DISABLE_ENV] = "1"
     try:
         if args.command is None:
-            raise _UsageError("a command is required: list, demos, select, compare or report "
-                              "(see 'afd-bench --help')")
+            raise _UsageError("a command is required: list, describe, demos, select, compare or "
+                              "report (see 'afd-bench --help')")
         return COMMANDS[args.command](args)
     except AfdBenchError as exc:
         from afd_bench.compare import CompareInterrupted
@@ -245,14 +278,15 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 # -- demos ------------------------------------------------------------------------------------
 def cmd_demos(args: argparse.Namespace) -> int:
-    from afd_bench.experiment import _recorded
+    from afd_bench.experiment import best_teacher, recorded_demos
+    from afd_bench.plugins import build
 
-    plugins = _plugins()
+    _plugins()
     out = Path(args.output)
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise InputError(f"{out}: unknown file type; use .csv or .parquet")
-    cls = plugins.domains.get(args.domain)
-    env = cls()
+    params = _parse_params(args.param)
+    env = build("domain", args.domain, params)
     names = [t.name for t in env.teachers()]
     if not names:
         raise InputError(f"domain {args.domain!r} has no teachers to record")
@@ -260,12 +294,12 @@ def cmd_demos(args: argparse.Namespace) -> int:
         raise InputError(f"unknown teacher {args.teachers!r}{did_you_mean(args.teachers, names)}"
                          f" Use all, best or one of: {', '.join(names)}.")
     # Same default and recording as the runs of this seed (None: each teacher's own count).
-    episodes = args.episodes or getattr(env, "default_demo_episodes", 20)
-    demos = _recorded(args.domain, "{}", None if episodes is None else int(episodes),
-                      int(args.seed))
+    episodes = args.episodes or env.default_demo_episodes
+    demos = recorded_demos(args.domain, json.dumps(params, sort_keys=True),
+                           None if episodes is None else int(episodes), int(args.seed))
     scores = demos.teacher_scores(env.metric)
     if args.teachers == "best":
-        keep = [max(names, key=lambda n: scores.get(n, float("-inf")))]
+        keep = [best_teacher(demos, names, env.metric)]
     elif args.teachers == "all":
         keep = names
     else:
@@ -273,18 +307,10 @@ def cmd_demos(args: argparse.Namespace) -> int:
     if keep != names:
         demos = demos.select_teachers(keep)
     demos.write(out)
-    shown = ", ".join(f"{n} {_score(scores[n], env.metric)}" for n in keep)
+    shown = ", ".join(f"{n} {score_text(scores[n], env.metric)}" for n in keep)
     print(f"wrote {out}: {len(demos)} samples, {demos.n_episodes} episodes, {len(keep)} "
           f"teacher{'s' if len(keep) != 1 else ''} ({shown})")
     return 0
-
-
-def _score(value: float | None, metric: str) -> str:
-    if value is None:
-        return "n/a"
-    if metric == "success_rate":
-        return f"{100 * value:.1f}% success"
-    return f"{value:.1f} return"
 
 
 # -- select -----------------------------------------------------------------------------------
@@ -306,20 +332,27 @@ def cmd_select(args: argparse.Namespace) -> int:
     import numpy as np
 
     from afd_bench.demos import read_demos
-    from afd_bench.experiment import fit_selector, jsonable, seed_selector
+    from afd_bench.experiment import describe_filters, fit_selector, jsonable, seed_selector
+    from afd_bench.plugins import build
 
-    plugins = _plugins()
-    cls = plugins.selectors.get(args.selector)
+    _plugins()
     params = _parse_params(args.param)
-    try:
-        selector = cls(**params)
-    except TypeError as exc:
-        raise InputError(f"bad parameters for selector {args.selector!r}: {exc}") from None
-    demos = read_demos(args.demos)
-    known = demos.domain in plugins.domains
-    demos = demos.filtered_for(plugins.domains.get(demos.domain) if known else None)
+    selector = build("selector", args.selector, params)
+    env = build("domain", args.domain) if args.domain else None
+    demos = read_demos(args.demos, env)
+    if env is None and demos.domain:
+        try:
+            env = build("domain", demos.domain)
+        except AfdBenchError as exc:
+            print(f"afd-bench: warning: {args.demos} records domain {demos.domain!r}, which "
+                  f"cannot be built here ({exc}); its features are not checked against it",
+                  file=sys.stderr)
+        else:
+            demos = demos.bind(env, str(args.demos))
+    demos = demos.filtered_for(env, args.keep, args.drop_idle)
     if len(demos) == 0:
-        raise InputError(f"{args.demos}: no samples left after keeping successful episodes")
+        raise InputError(f"{args.demos}: no samples left after its filters "
+                         f"({describe_filters(demos)}); --keep all keeps every episode")
     selector = seed_selector(selector, np.random.SeedSequence(args.seed))
     t0 = time.perf_counter()
     try:
@@ -332,16 +365,19 @@ def cmd_select(args: argparse.Namespace) -> int:
     seconds = time.perf_counter() - t0
     mask = np.asarray(selector.get_support(), dtype=bool)
     chosen = [n for n, keep in zip(demos.feature_names, mask, strict=True) if keep]
+    filters = demos.info["filters"]
     if args.json:
         print(json.dumps({
             "selector": args.selector, "params": jsonable(params), "demos": str(args.demos),
-            "n_samples": len(demos), "n_features": len(demos.feature_names),
+            "domain": demos.domain, "n_samples": len(demos),
+            "n_features": len(demos.feature_names), "filters": filters,
             "selected_features": chosen, "n_selected": len(chosen), "seconds": seconds,
             "trace": jsonable(getattr(selector, "trace_", None)), "warnings": warned,
         }, indent=2))
     else:
         for name in chosen:
             print(name)
+        print(f"demonstrations: {describe_filters(demos)}", file=sys.stderr)
         print(f"{args.selector} chose {len(chosen)} of {len(demos.feature_names)} features "
               f"from {len(demos)} samples in {seconds:.2f} s", file=sys.stderr)
     for line in warned:
@@ -350,84 +386,44 @@ def cmd_select(args: argparse.Namespace) -> int:
 
 
 # -- compare ----------------------------------------------------------------------------------
-class ProgressPrinter:
-    """Prints one line per finished run; on a terminal also the current run's episodes."""
-
-    def __init__(self, stream: TextIO):
-        self.stream = stream
-        self.tty = bool(getattr(stream, "isatty", lambda: False)())
-        self.pending = False
-        self.position = 0
-        self.total = 0
-
-    def __call__(self, event: dict[str, Any]) -> None:
-        from afd_bench.compare import describe
-
-        kind = event["event"]
-        if kind == "start":
-            self.total, self.position = event["total"], event["skipped"]
-            print(f"{event['total']} runs: {event['skipped']} already done, "
-                  f"{event['todo']} to run", file=self.stream, flush=True)
-        elif kind == "episodes" and self.tty:
-            line = (f"[{self.position + 1}/{self.total}] {describe(event['spec'])}: episode "
-                    f"{event['episodes']}/{event.get('budget', '?')}")
-            self.stream.write("\r" + line[:150].ljust(150))
-            self.stream.flush()
-            self.pending = True
-        elif kind == "run_done":
-            if self.pending:
-                self.stream.write("\r" + " " * 150 + "\r")
-                self.pending = False
-            self.position = event["done"] + event["skipped"]
-            result = event["result"]
-            print(f"[{self.position}/{self.total}] {result.status:<7} "
-                  f"{describe(result.spec)}: {_outcome(result)}", file=self.stream, flush=True)
-
-
-def _outcome(result: Any) -> str:
-    if result.status != "ok":
-        return ((result.error or "").strip().splitlines() or [""])[0]
-    m = result.metrics
-    text = _score(m.get("final_mean"), m.get("metric", "return"))
-    if m.get("episodes"):
-        text += f" after {m['episodes']} episodes"
-    n = m.get("n_selected")
-    text += f", {n} feature{'' if n == 1 else 's'}, {m.get('wall_seconds', 0.0):.1f} s"
-    w = len(m.get("selector_warnings") or ())
-    return text + (f" ({w} selector warning{'' if w == 1 else 's'}, see the report)" if w else "")
-
-
 def cmd_compare(args: argparse.Namespace) -> int:
-    from afd_bench.compare import compare
-    from afd_bench.store import Store
-    from afd_bench.suites import expand, load_suite
+    from afd_bench.api import run_grid
 
     _plugins()
-    suite = load_suite(args.suite)
-    overrides = {"domain": args.domain, "demos": args.demos, "selectors": args.selectors,
-                 "solvers": args.solvers, "seeds": args.seeds, "timeout": args.timeout}
-    specs = expand(suite, args.scale, overrides)
-    title = f"afd-bench: {suite.name} suite ({args.scale})"
-    if args.domain:
-        title += f", {args.domain}"
-    out = Path(args.output)
-    with Store(out) as store:
-        store.set_meta("last_compare", {"suite": suite.name, "scale": args.scale,
-                                        "title": title})
-        print(f"afd-bench: suite {suite.name!r} at scale {args.scale} into {out}",
-              file=sys.stderr)
-        summary = compare(specs, store, jobs=args.jobs or _default_jobs(), dask=args.dask,
-                          progress=ProgressPrinter(sys.stderr))
-        results = [r for r in (store.get(s.run_id) for s in specs) if r is not None]
-    from afd_bench.reports import write_html
+    printer = ProgressPrinter(sys.stderr)
 
-    report = out / "report.html"
-    write_html(results, report, title=title)
+    def progress(event: dict[str, Any]) -> None:
+        if event["event"] == "grid":
+            print(f"afd-bench: suite {event['suite']!r} at scale {event['scale']} into "
+                  f"{event['output']}", file=sys.stderr)
+        else:
+            printer(event)
+
+    with printer:
+        summary = run_grid(args.suite, scale=args.scale, output=args.output,
+                           domain=args.domain, demos=args.demos, selectors=args.selectors,
+                           solvers=args.solvers, seeds=args.seeds, timeout=args.timeout,
+                           keep=args.keep, drop_idle=args.drop_idle, settings=args.settings,
+                           jobs=args.jobs or _default_jobs(), dask=args.dask,
+                           progress=progress)
     for line in summary.lines():
         print(line)
     print(f"results: {summary.store_path}")
-    print(f"report: {report}")
+    print(f"report: {summary.report_path}")
     return summary.exit_code
+
+
+# -- describe ---------------------------------------------------------------------------------
+def cmd_describe(args: argparse.Namespace) -> int:
+    from afd_bench.describe import describe, format_description
+
+    _plugins()
+    info = describe(args.kind, args.name)
+    if args.json:
+        print(json.dumps(info, indent=2))
+    else:
+        sys.stdout.write(format_description(info))
+    return 0
 
 
 # -- report -----------------------------------------------------------------------------------
@@ -463,4 +459,4 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"list": cmd_list, "demos": cmd_demos, "select": cmd_select,
-            "compare": cmd_compare, "report": cmd_report}
+            "compare": cmd_compare, "describe": cmd_describe, "report": cmd_report}

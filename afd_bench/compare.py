@@ -1,8 +1,9 @@
 """Run a grid of runs into a results store, with an executor; resume; progress; Ctrl-C.
 
-``compare(specs, store)`` skips the runs already stored with status ``ok`` (failed and
-timed-out runs are tried again), runs the others and commits each result from this, the
-coordinating, process as soon as it finishes.  Executors:
+``compare(specs, store)`` skips the runs already stored with status ``ok`` under their
+current identity (``plan``: failed, timed-out and stale runs are tried again), runs the
+others and commits each result from this, the coordinating, process as soon as it
+finishes.  Executors:
 
 - in-process (``jobs=1``): progress reports each run's episodes;
 - local processes (``jobs=N``): a ``ProcessPoolExecutor`` with the ``spawn`` start method;
@@ -14,31 +15,39 @@ A run's numbers depend only on its spec (``afd_bench.experiment``), so every exe
 the same results.  On Ctrl-C the finished runs stay in the store, the workers are stopped and
 ``CompareInterrupted`` (exit code 130) says how to resume.
 
-Progress events are dicts passed to ``progress``: ``{"event": "start", "total", "todo",
-"skipped"}``, ``{"event": "run_start", "spec"}`` and ``{"event": "episodes", "spec",
-"episodes", "budget", "steps", "metric"}`` (in-process only), and ``{"event": "run_done",
-"result", "done", "todo", "skipped", "total"}``.
+Progress events are dicts passed to ``progress`` (``afd_bench.progress.ProgressPrinter``
+shows them); events and keys may be added, so ignore the ones you do not know:
+
+- ``{"event": "start", "total", "todo", "skipped"}``: once, before the first run;
+- ``{"event": "run_start", "spec", "in_flight"}``: a run was handed to a worker (for local
+  processes, seen at the next poll; for Dask, approximated from the tasks the scheduler sent
+  to each worker, up to its threads); ``in_flight`` lists the runs started and not finished;
+- ``{"event": "episodes", "spec", "episodes", "budget", "steps", "metric"}``: in-process only;
+- ``{"event": "tick", "in_flight", "elapsed", "workers"}``: about every ``executors.TICK_SECONDS``
+  (1 s) while runs are in flight, also between finished runs (in-process: between episodes);
+  ``elapsed`` is seconds since the executor started, ``workers`` the number of runs it can
+  run at once (0 when a Dask scheduler does not say);
+- ``{"event": "run_done", "result", "done", "todo", "skipped", "total"}``: a run finished
+  and was stored; every ``run_done`` follows the run's ``run_start``;
+- ``{"event": "interrupted", "saved", "total", "in_flight"}``: Ctrl-C, just before
+  ``CompareInterrupted`` (whose message names the runs that were in flight) is raised.
 """
 
 from __future__ import annotations
 
 import contextlib
-import importlib
-import os
-import signal
-import traceback
-import uuid
-import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from afd_bench.errors import AfdBenchError, InputError
-from afd_bench.experiment import RunResult, RunSpec, provenance, run
-from afd_bench.plugins import DISABLE_ENV, PluginLoadWarning, extra_plugins, load_plugins
-from afd_bench.store import Store, now
-from afd_bench.suites import Suite, expand, load_suite
+from afd_bench.executors import WorkersDied, run_dask, run_processes, run_serial
+from afd_bench.grid import expand
+from afd_bench.provenance import Identities
+from afd_bench.records import RunResult, RunSpec
+from afd_bench.store import Store
+from afd_bench.suites import Suite, load_suite
 
 __all__ = ["CompareInterrupted", "CompareSummary", "WorkersDied", "compare", "expand",
            "load_suite", "Suite"]
@@ -56,6 +65,8 @@ class CompareSummary:
     counts: dict[str, int]
     failures: list[tuple[RunSpec, str, str]] = field(default_factory=list)
     store_path: Path | None = None
+    stale: int = 0
+    report_path: Path | None = None
 
     @property
     def ok(self) -> bool:
@@ -70,25 +81,36 @@ class CompareSummary:
         """A human-readable summary: counts, then one line per failed or timed-out run."""
         counts = ", ".join(f"{self.counts.get(s, 0)} {s}" for s in ("ok", "failed", "timeout")
                            if self.counts.get(s, 0) or s == "ok")
-        out = [f"{self.total} runs: {counts} ({self.ran} run now, {self.skipped} already done)"]
+        stale = f", {self.stale} of them stale results recomputed" if self.stale else ""
+        out = [f"{self.total} runs: {counts} ({self.ran} run now{stale}, {self.skipped} "
+               "already done)"]
         for spec, status, error in self.failures:
             out.append(f"  {status}: {describe(spec)} (run {spec.run_id}): {error}")
         return out
 
 
 class CompareInterrupted(AfdBenchError):
-    """Ctrl-C during ``compare``: finished runs are saved; running the same again resumes."""
+    """Ctrl-C during ``compare``: finished runs are saved; running the same again resumes.
+
+    ``in_flight`` lists the runs that were running and were stopped (not saved).
+    """
 
     exit_code = 130
+    #: at most this many runs in flight are named in the message
+    NAMED = 10
 
-    def __init__(self, saved: int, total: int):
+    def __init__(self, saved: int, total: int, in_flight: Sequence[RunSpec] = ()):
         self.saved, self.total = saved, total
-        super().__init__(f"interrupted; {saved} runs saved; "
-                         "run the same command again to resume")
-
-
-class WorkersDied(AfdBenchError):
-    """A worker process died (killed, out of memory, could not start): the pool is gone."""
+        self.in_flight = list(in_flight)
+        message = f"interrupted; {saved} runs saved; run the same command again to resume"
+        n = len(self.in_flight)
+        if n:
+            names = ", ".join(describe(s) for s in self.in_flight[:self.NAMED])
+            if n > self.NAMED:
+                names += f" and {n - self.NAMED} more"
+            message += (f"; {n} run{' in flight was' if n == 1 else 's in flight were'} "
+                        f"stopped: {names}")
+        super().__init__(message)
 
 
 def describe(spec: RunSpec) -> str:
@@ -128,21 +150,21 @@ def compare(specs: Sequence[RunSpec], store: Store | str | Path, *, jobs: int = 
 def _compare(specs: list[RunSpec], store: Store, jobs: int, dask: Any,
              progress: Progress | None) -> CompareSummary:
     emit = progress or (lambda event: None)
-    finished = store.finished_ids()
-    todo = [s for s in specs if s.run_id not in finished]
+    todo, stale = plan(specs, store)
     skipped = len(specs) - len(todo)
-    emit({"event": "start", "total": len(specs), "todo": len(todo), "skipped": skipped})
+    emit({"event": "start", "total": len(specs), "todo": len(todo), "skipped": skipped,
+          "stale": stale})
     done = 0
     results: Iterator[tuple[RunResult, str, str]] = iter(())
     try:
         if not todo:
             pass
         elif dask is not None:
-            results = _run_dask(todo, dask)
+            results = run_dask(todo, dask, emit)
         elif jobs > 1 and len(todo) > 1:
-            results = _run_processes(todo, min(jobs, len(todo)))
+            results = run_processes(todo, min(jobs, len(todo)), emit)
         else:
-            results = _run_serial(todo, emit)
+            results = run_serial(todo, emit)
         for result, started, ended in results:
             store.put(result, started, ended)
             done += 1
@@ -151,15 +173,42 @@ def _compare(specs: list[RunSpec], store: Store, jobs: int, dask: Any,
     except KeyboardInterrupt:
         statuses = store.statuses()
         saved = sum(1 for s in specs if s.run_id in statuses)
-        raise CompareInterrupted(saved, len(specs)) from None
+        stopped = list(getattr(results, "in_flight", ()))
+        # Lets a live progress display stop before the message; a second Ctrl-C or a failing
+        # callback here must not hide CompareInterrupted.
+        with contextlib.suppress(Exception, KeyboardInterrupt):
+            emit({"event": "interrupted", "saved": saved, "total": len(specs),
+                  "in_flight": stopped})
+        raise CompareInterrupted(saved, len(specs), stopped) from None
     finally:
         close = getattr(results, "close", None)
         if close is not None:
             close()  # stops the workers when the loop did not run to the end
-    return _summary(specs, store, skipped, done)
+    return _summary(specs, store, skipped, done, stale)
 
 
-def _summary(specs: list[RunSpec], store: Store, skipped: int, ran: int) -> CompareSummary:
+def plan(specs: Sequence[RunSpec], store: Store) -> tuple[list[RunSpec], int]:
+    """The runs still to do, and how many of them are stale.
+
+    A run is done when it is stored ``ok`` under its current identity
+    (``afd_bench.provenance``); one stored ``ok`` under another identity -- its demos file,
+    a default, a plugin's version or a domain's data version changed -- is stale and is
+    recomputed (the store keeps the old row among the superseded ones).
+    """
+    stored = store.identities()
+    ids = Identities()
+    todo, stale = [], 0
+    for spec in specs:
+        status, identity = stored.get(spec.run_id, (None, None))
+        if status == "ok" and identity == ids.of(spec):
+            continue
+        stale += status == "ok"
+        todo.append(spec)
+    return todo, stale
+
+
+def _summary(specs: list[RunSpec], store: Store, skipped: int, ran: int,
+             stale: int = 0) -> CompareSummary:
     statuses = store.statuses()
     counts: dict[str, int] = {}
     failures = []
@@ -171,152 +220,4 @@ def _summary(specs: list[RunSpec], store: Store, skipped: int, ran: int) -> Comp
             error = (stored.error or "") if stored is not None else "not stored"
             failures.append((spec, status, error.strip().splitlines()[0] if error else ""))
     return CompareSummary(total=len(specs), skipped=skipped, ran=ran, counts=counts,
-                          failures=failures, store_path=store.path)
-
-
-# -- executors --------------------------------------------------------------------------------
-def _run_serial(todo: list[RunSpec], emit: Progress) -> Iterator[tuple[RunResult, str, str]]:
-    for spec in todo:
-        emit({"event": "run_start", "spec": spec})
-
-        def on_episodes(info: dict[str, Any], spec: RunSpec = spec) -> None:
-            emit({"event": "episodes", "spec": spec, **info})
-
-        started = now()
-        result = run(spec, on_episodes)
-        yield result, started, now()
-
-
-def run_in_worker(spec: RunSpec, extra: tuple[str, ...] = ()) -> tuple[RunResult, str, str]:
-    """Run one spec in a worker (process pool or Dask); plugins are loaded on first use.
-
-    ``extra`` names plugin modules registered in the coordinator with
-    ``load_plugins(extra=...)``; the worker imports and registers the same.
-    """
-    _ensure_plugins(extra)
-    started = now()
-    return run(spec), started, now()
-
-
-def _ensure_plugins(extra: tuple[str, ...]) -> None:
-    current = tuple(getattr(m, "__name__", "") for m in extra_plugins())
-    if current != tuple(extra):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", PluginLoadWarning)
-            load_plugins(extra=[importlib.import_module(n) for n in extra])
-
-
-def _init_worker(extra: tuple[str, ...], disable: str | None) -> None:
-    """Process-pool initializer: ignore Ctrl-C (the coordinator handles it), load plugins."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if disable is not None:
-        os.environ[DISABLE_ENV] = disable
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PluginLoadWarning)
-        load_plugins(refresh=True, extra=[importlib.import_module(n) for n in extra])
-
-
-def _extra_names() -> tuple[str, ...]:
-    """Module names of the extra plugins, which worker processes import again."""
-    names = []
-    for module in extra_plugins():
-        name = getattr(module, "__name__", None)
-        if not isinstance(name, str) or getattr(module, "__spec__", None) is None:
-            raise AfdBenchError(f"the extra plugin {module!r} is not an importable module, so "
-                                "worker processes cannot load it; run with jobs=1")
-        names.append(name)
-    return tuple(names)
-
-
-def _crashed(spec: RunSpec, exc: BaseException) -> RunResult:
-    """A run whose worker died or could not return it: stored as failed."""
-    tb = "".join(traceback.format_exception(exc))
-    return RunResult(spec=spec, status="failed",
-                     error=f"the worker running it failed: {type(exc).__name__}: {exc}\n\n{tb}",
-                     provenance=provenance(spec))
-
-
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Ignore SIGINT in this block (main thread only), so processes started in it do too."""
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _run_processes(todo: list[RunSpec], jobs: int) -> Iterator[tuple[RunResult, str, str]]:
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
-
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_init_worker,
-                               initargs=(_extra_names(), os.environ.get(DISABLE_ENV)))
-    clean = False
-    try:
-        with _sigint_ignored():  # workers start with Ctrl-C ignored (inherited)
-            futures = {pool.submit(run_in_worker, spec, _extra_names()): spec for spec in todo}
-        for fut in as_completed(futures):
-            try:
-                out = fut.result()
-            except BrokenProcessPool as exc:
-                # Which run killed its worker is unknown, and the others did not fail: keep
-                # what finished and let a rerun retry the rest.
-                raise WorkersDied(f"a worker process died ({exc}); finished runs are saved; "
-                                  "run the same command again to resume") from exc
-            except Exception as exc:
-                out = (_crashed(futures[fut], exc), now(), now())
-            yield out
-        clean = True
-    finally:
-        if clean:
-            pool.shutdown(wait=True)
-        else:
-            # Interrupted (or the consumer stopped): stop the workers now instead of waiting
-            # for their runs; ProcessPoolExecutor has no public way to do that before 3.14.
-            processes = list(getattr(pool, "_processes", {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for proc in processes:
-                proc.terminate()
-            for proc in processes:
-                proc.join(timeout=5)
-
-
-def _run_dask(todo: list[RunSpec], dask: Any) -> Iterator[tuple[RunResult, str, str]]:
-    try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise InputError("the Dask executor needs the 'distributed' package: "
-                         "pip install 'afd-bench[dask]'") from None
-    own = not isinstance(dask, Client)
-    if own:
-        try:
-            client = Client(dask, timeout="20s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"cannot connect to the Dask scheduler at {dask!r}: {exc}") from None
-    else:
-        client = dask
-    futures = []
-    try:
-        extra, token = _extra_names(), uuid.uuid4().hex[:8]
-        futures = [client.submit(run_in_worker, spec, extra, pure=False,
-                                 key=f"afd-run-{spec.run_id}-{token}") for spec in todo]
-        by_key = {f.key: spec for f, spec in zip(futures, todo, strict=True)}
-        for fut in as_completed(futures):
-            try:
-                yield fut.result()
-            except Exception as exc:
-                yield _crashed(by_key[fut.key], exc), now(), now()
-    finally:
-        pending = [f for f in futures if not f.done()]
-        if pending:
-            client.cancel(pending)
-        if own:
-            client.close()
+                          failures=failures, store_path=store.path, stale=stale)

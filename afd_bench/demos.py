@@ -36,6 +36,8 @@ class Demonstrations:
     action_names: tuple[str, ...]
     domain: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    #: whether cardinalities and action names were recorded (False: inferred from the values)
+    described: bool = True
 
     # -- views used by selectors and solvers -------------------------------------------
     @property
@@ -79,7 +81,7 @@ class Demonstrations:
     def with_table(self, table: pd.DataFrame) -> Demonstrations:
         return Demonstrations(table.reset_index(drop=True), self.feature_names,
                               self.cardinalities, self.action_names, self.domain,
-                              dict(self.info))
+                              dict(self.info), self.described)
 
     # -- the paper's filters -------------------------------------------------------------
     def successful(self) -> Demonstrations:
@@ -119,14 +121,82 @@ class Demonstrations:
             redundant |= idle & (pos > keep)
         return self.with_table(t[~redundant])
 
-    def filtered_for(self, domain: Any) -> Demonstrations:
-        """Filter as the paper did: successful episodes, then no redundant idle samples.
+    def filtered_for(self, domain: Any, keep: str | None = None,
+                     drop_idle: bool | None = None) -> Demonstrations:
+        """Apply a demo set's filters; record the samples and episodes before and after each.
 
-        ``domain`` (a class, an instance or None) says what is idle: ``idle_action`` and
-        ``idle_keep`` (see ``drop_idle``).
+        ``keep``: ``"successful"`` keeps only the episodes that succeeded, ``"all"`` keeps
+        every episode; the default (None) is ``"successful"`` where ``domain`` reports a
+        success rate (as the paper did on Frogger) and ``"all"`` otherwise -- a won hand of
+        Blackjack is not a better demonstration of its return.  ``drop_idle`` (default True)
+        drops redundant idle samples as ``drop_idle`` describes, with the domain's
+        ``idle_action`` and ``idle_keep``.  ``domain`` is a class, an instance or None.  The
+        counts go to ``info["filters"]`` (see ``filter_counts``).
         """
-        return self.successful().drop_idle(getattr(domain, "idle_action", None),
-                                           getattr(domain, "idle_keep", None))
+        keep = default_keep(domain) if keep is None else keep
+        if keep not in KEEP:
+            raise ValueError(f"keep must be one of {', '.join(KEEP)}, got {keep!r}")
+        drop_idle = True if drop_idle is None else bool(drop_idle)
+        steps = [_count("recorded", self)]
+        out = self
+        if keep == "successful":
+            out = out.successful()
+            steps.append(_count("successful episodes", out))
+        if drop_idle:
+            out = out.drop_idle(getattr(domain, "idle_action", None),
+                                getattr(domain, "idle_keep", None))
+            steps.append(_count("without redundant idle samples", out))
+        out = out.with_table(out.table)
+        out.info["filters"] = {"keep": keep, "drop_idle": drop_idle, "steps": steps}
+        return out
+
+    def filter_counts(self) -> list[dict[str, Any]]:
+        """Samples and episodes at each filter step (``filtered_for``); empty if unfiltered."""
+        return list(self.info.get("filters", {}).get("steps", []))
+
+    def bind(self, domain: Any, source: str = "the demonstrations") -> Demonstrations:
+        """These demonstrations as ``domain`` (an instance) sees them, or a clear error.
+
+        Features are matched by name, not position (columns are put in the domain's order);
+        cardinalities recorded in the file must equal the domain's and every value must lie
+        in the domain's range; recorded action names must equal the domain's, and action
+        codes must be valid.  Raises ``DemonstrationsError`` naming both sides.
+        """
+        want = [str(n) for n in domain.feature_names]
+        have = list(self.feature_names)
+        domain_id = domain_name(domain)
+        if set(want) != set(have):
+            theirs = f" (domain {self.domain})" if self.domain else ""
+            raise DemonstrationsError(
+                source, f"has features {_names(have)}{theirs}; domain {domain_id} has "
+                        f"{_names(want)}")
+        cards = dict(zip(have, self.cardinalities, strict=True))
+        recorded = self.described
+        for name, card in zip(want, domain.cardinalities, strict=True):
+            top = int(self.table[name].max()) if len(self.table) else -1
+            if recorded and cards[name] != int(card):
+                raise DemonstrationsError(
+                    source, f"feature {name!r} has {cards[name]} values in the file but "
+                            f"{int(card)} in domain {domain_id}", column=name)
+            if top >= int(card):
+                raise DemonstrationsError(
+                    source, f"feature {name!r} takes the value {top}, outside domain "
+                            f"{domain_id}'s range 0..{int(card) - 1}", column=name)
+        actions = [str(a) for a in domain.action_names]
+        if self.action_names and recorded and list(self.action_names) != actions:
+            raise DemonstrationsError(
+                source, f"has actions {_names(list(self.action_names))}; domain {domain_id} "
+                        f"has {_names(actions)}", column="action")
+        top_action = int(self.table["action"].max()) if len(self.table) else -1
+        if top_action >= len(actions):
+            raise DemonstrationsError(
+                source, f"action code {top_action} is outside domain {domain_id}'s "
+                        f"{len(actions)} actions ({_names(actions)})", column="action")
+        table = self.table.loc[:, [*self.table.columns[:3], *want,
+                                   *[c for c in self.table.columns[3:] if c not in want]]]
+        return Demonstrations(table.reset_index(drop=True), tuple(want),
+                              tuple(int(c) for c in domain.cardinalities), tuple(actions),
+                              self.domain or domain_id, dict(self.info))
 
     def select_teachers(self, names: Sequence[str]) -> Demonstrations:
         return self.with_table(self.table[self.table["teacher"].astype(str).isin(list(names))])
@@ -169,6 +239,30 @@ class Demonstrations:
             raise DemonstrationsError(path, "unknown file type; use .csv or .parquet")
         tmp.replace(path)
         return path
+
+
+KEEP = ("successful", "all")
+
+
+def default_keep(domain: Any) -> str:
+    """``"successful"`` where ``domain`` reports a success rate, else ``"all"``."""
+    return "successful" if getattr(domain, "metric", None) == "success_rate" else "all"
+
+
+def domain_name(domain: Any) -> str:
+    """The name a domain is spelled with in specs and files (``gym:Taxi-v4``, ``pong``)."""
+    spec = getattr(domain, "spec_name", None)
+    return str(spec() if callable(spec) else getattr(domain, "name", "") or "?")
+
+
+def _count(step: str, demos: Demonstrations) -> dict[str, Any]:
+    return {"step": step, "samples": len(demos), "episodes": demos.n_episodes}
+
+
+def _names(names: Sequence[str], limit: int = 8) -> str:
+    shown = ", ".join(names[:limit])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "") if names \
+        else "(none)"
 
 
 def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
@@ -280,10 +374,11 @@ def _codes(path: Path, col: pd.Series, name: str, labels: Sequence[str] | None,
 def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
     """Read and validate a demonstrations file (CSV or Parquet).
 
-    Feature names, cardinalities and action names come from the file's metadata, else from
-    ``domain`` (a Domain instance), else they are inferred: every column not in
-    ``teacher, episode, step, action, reward, success`` is a feature whose cardinality is its
-    largest value plus one.
+    Feature names, cardinalities and action names come from the file's metadata, else they
+    are inferred: every column not in ``teacher, episode, step, action, reward, success`` is
+    a feature whose cardinality is its largest value plus one.  With ``domain`` (a Domain
+    instance) the result is bound to it (``Demonstrations.bind``): features matched by name,
+    cardinalities and actions checked, a mismatch a ``DemonstrationsError`` naming both sides.
     """
     path = Path(path)
     df, meta = _read_raw(path)
@@ -294,10 +389,6 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
         raise DemonstrationsError(path, f"missing required column(s) {', '.join(missing)}",
                                   row=None, column=missing[0])
     columns = [c for c in df.columns if c not in REQUIRED + OPTIONAL]
-    if meta is None and domain is not None:
-        meta = {"domain": domain.name, "feature_names": list(domain.feature_names),
-                "cardinalities": list(domain.cardinalities),
-                "action_names": list(domain.action_names)}
     value_labels = dict(getattr(domain, "value_labels", {}) or {})
     if meta is not None:
         names = [str(n) for n in meta["feature_names"]]
@@ -315,7 +406,10 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
             raise DemonstrationsError(path, f"missing feature column {absent[0]!r}",
                                       column=absent[0])
     else:
-        names, cards, actions = [str(c) for c in columns], [None] * len(columns), []
+        # no metadata: the columns are matched to the domain by name (``bind``); its action
+        # names decode an action column written as text
+        names, cards = [str(c) for c in columns], [None] * len(columns)
+        actions = [str(a) for a in getattr(domain, "action_names", ())]
     out = pd.DataFrame({"teacher": df["teacher"].astype(str)})
     for c in ("episode", "step"):
         out[c] = _codes(path, df[c], c, None, None)
@@ -337,10 +431,11 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
         out["success"] = _parse_success(path, df["success"])
     if meta is None:
         cards = [int(out[n].max()) + 1 for n in names]
-        actions = [str(a) for a in range(int(act.max()) + 1)]
-    return Demonstrations(out, tuple(names), tuple(int(c) for c in cards),  # type: ignore[arg-type]
-                          tuple(actions), str((meta or {}).get("domain", "")),
-                          dict((meta or {}).get("info", {})))
+        actions = actions or [str(a) for a in range(int(act.max()) + 1)]
+    demos = Demonstrations(out, tuple(names), tuple(int(c) for c in cards),  # type: ignore[arg-type]
+                           tuple(actions), str((meta or {}).get("domain", "")),
+                           dict((meta or {}).get("info", {})), described=meta is not None)
+    return demos if domain is None else demos.bind(domain, str(path))
 
 
 def _is_text(col: pd.Series) -> bool:
@@ -401,5 +496,5 @@ def record_demos(domain_factory: Callable[[], Any], teachers: Sequence[Any],
     table = pd.concat([table[["teacher", "episode", "step"]], fx,
                        table[["action", "reward", "success"]]], axis=1)
     return Demonstrations(table, tuple(env.feature_names), tuple(env.cardinalities),
-                          tuple(env.action_names), env.name,
+                          tuple(env.action_names), domain_name(env),
                           {"teachers": [t.to_json() for t in teachers]})

@@ -10,97 +10,26 @@ one seed sees the same demonstrations.
 from __future__ import annotations
 
 import functools
-import hashlib
+import inspect
 import json
 import time
 import traceback
 import warnings
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from afd_bench.demos import Demonstrations, read_demos, record_demos
-from afd_bench.errors import AfdBenchError, RunTimeout, SpecError
+from afd_bench.errors import AfdBenchError, RunTimeout, SpecError, did_you_mean
 from afd_bench.evaluation import evaluate
-from afd_bench.plugins import build, plugin_entry
+from afd_bench.plugins import build
+from afd_bench.provenance import looks_like_file, provenance
+from afd_bench.records import RunResult, RunSpec, jsonable
 from afd_bench.solvers.base import Budget, EvalSettings, LearnResult, Task, child_seed
 
 STREAM_DEMOS, STREAM_SELECTOR, STREAM_SOLVER, STREAM_EVAL, STREAM_FINAL = range(5)
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """Everything that determines one run; its ``run_id`` hashes the canonical JSON.
-
-    ``experiment`` and ``label`` say where the run belongs in a suite (the experiment's name
-    and the method's row label, e.g. ``"AfD C4.5-greedy"``); they are part of the id when set
-    and left out of the canonical JSON when empty.  ``timeout`` is a wall-clock limit, not
-    part of what is computed, so it is left out of the id: rerunning with a longer limit
-    keeps the finished runs.
-    """
-
-    domain: str
-    selector: str
-    solver: str
-    seed: int = 0
-    demos: str = "all"
-    demo_episodes: int | None = None
-    domain_params: dict[str, Any] = field(default_factory=dict)
-    selector_params: dict[str, Any] = field(default_factory=dict)
-    solver_params: dict[str, Any] = field(default_factory=dict)
-    budget: dict[str, Any] = field(default_factory=dict)
-    evaluation: dict[str, Any] = field(default_factory=dict)
-    scale: str = "quick"
-    timeout: float | None = None
-    max_table_entries: int = 2_000_000
-    label: str = ""
-    experiment: str = ""
-
-    def to_json(self) -> dict[str, Any]:
-        return asdict(self)
-
-    def canonical(self) -> str:
-        data = self.to_json()
-        del data["timeout"]
-        for key in ("label", "experiment"):
-            if not data[key]:
-                del data[key]
-        return json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
-
-    @property
-    def run_id(self) -> str:
-        return hashlib.sha256(self.canonical().encode()).hexdigest()[:16]
-
-    @property
-    def method(self) -> str:
-        """A short label: ``selector + solver``."""
-        return f"{self.selector} + {self.solver}"
-
-    @classmethod
-    def from_json(cls, data: dict[str, Any]) -> RunSpec:
-        return cls(**data)
-
-
-@dataclass
-class RunResult:
-    """A finished (or failed) run, as the store keeps it."""
-
-    spec: RunSpec
-    status: str
-    error: str | None = None
-    metrics: dict[str, Any] = field(default_factory=dict)
-    selected_features: list[str] = field(default_factory=list)
-    selector_trace: Any = None
-    curve: list[dict[str, Any]] = field(default_factory=list)
-    info: dict[str, Any] = field(default_factory=dict)
-    provenance: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def run_id(self) -> str:
-        return self.spec.run_id
 
 
 def _make_factory(spec: RunSpec) -> Callable[[], Any]:
@@ -113,13 +42,13 @@ def _make_factory(spec: RunSpec) -> Callable[[], Any]:
     return factory
 
 
-def _looks_like_file(demos: str) -> bool:
-    return demos.endswith((".csv", ".parquet")) or "/" in demos
-
-
 @functools.lru_cache(maxsize=16)
-def _recorded(domain: str, params_json: str, episodes: int | None, seed: int
-              ) -> Demonstrations:
+def recorded_demos(domain: str, params_json: str, episodes: int | None, seed: int
+                   ) -> Demonstrations:
+    """Every teacher of ``domain`` playing ``episodes`` games, as the runs of ``seed`` see it.
+
+    Cached: every method of one seed shares the recording.  Treat the result as read-only.
+    """
     spec = RunSpec(domain=domain, selector="all", solver="teacher",
                    domain_params=json.loads(params_json))
     factory = _make_factory(spec)
@@ -136,46 +65,87 @@ def resolve_demos(spec: RunSpec, env: Any) -> Demonstrations | None:
 
     ``all``: every teacher; ``best``: the teacher with the best measured figure; ``first:K``:
     the first K episodes of each teacher; a teacher's name: that teacher; a path: a file.
-    Then only successful episodes are kept (when the domain measures success) and redundant
-    idle samples are dropped.
+    A file is bound to the run's domain (features by name, cardinalities and actions
+    checked).  Then the demo set's filters apply: successful episodes only (``keep``; by
+    default where the domain measures success) and no redundant idle samples
+    (``drop_idle``), with the counts before and after each kept in ``info["filters"]``.
     """
     demos_spec = spec.demos
     if demos_spec == "none":
         return None
-    if _looks_like_file(demos_spec):
+    if looks_like_file(demos_spec):
         demos = read_demos(Path(demos_spec), env)
     else:
-        episodes = spec.demo_episodes or getattr(env, "default_demo_episodes", 20)
-        pooled = _recorded(spec.domain, json.dumps(spec.domain_params, sort_keys=True),
-                           None if episodes is None else int(episodes), int(spec.seed))
         names = [t.name for t in env.teachers()]
+        k = check_demo_set(demos_spec, names, spec.domain)
+        episodes = spec.demo_episodes or env.default_demo_episodes
+        pooled = recorded_demos(spec.domain, json.dumps(spec.domain_params, sort_keys=True),
+                           None if episodes is None else int(episodes), int(spec.seed))
         if demos_spec == "all":
             demos = pooled
         elif demos_spec == "best":
-            scores = pooled.teacher_scores(env.metric)
-            best = max(names, key=lambda n: scores.get(n, float("-inf")))
+            best = best_teacher(pooled, names, env.metric)
             demos = pooled.select_teachers([best])
             demos.info["best_teacher"] = best
-        elif demos_spec.startswith("first:"):
-            try:
-                k = int(demos_spec.split(":", 1)[1])
-            except ValueError:
-                raise SpecError(f"demo set {demos_spec!r}: K in first:K must be an "
-                                "integer") from None
+        elif k is not None:
             demos = pooled.first_episodes(k)
-        elif demos_spec in names:
-            demos = pooled.select_teachers([demos_spec])
         else:
-            from afd_bench.errors import did_you_mean
-
-            raise SpecError(f"unknown demo set {demos_spec!r}{did_you_mean(demos_spec, names)}"
-                            f" Use all, best, first:K, a teacher name ({', '.join(names)}) "
-                            "or a .csv/.parquet file.")
-    demos = demos.filtered_for(env)
+            demos = pooled.select_teachers([demos_spec])
+    demos = demos.filtered_for(env, spec.keep, spec.drop_idle)
     if len(demos) == 0:
         raise SpecError(f"demo set {demos_spec!r} of {spec.domain!r} has no samples left "
-                        "after keeping successful episodes")
+                        f"after its filters ({describe_filters(demos)})")
     return demos
+
+
+def best_teacher(demos: Demonstrations, names: Sequence[str], metric: str) -> str:
+    """The teacher of ``names`` with the best measured figure in ``demos``."""
+    scores = demos.teacher_scores(metric)
+    return max(names, key=lambda n: scores.get(n, float("-inf")))
+
+
+def check_demo_set(demo_set: str, teachers: Sequence[str], domain: str) -> int | None:
+    """Check a named demo set against a domain's teachers; return K for ``first:K``.
+
+    Raises:
+        SpecError: the domain has no teachers, or the name is none of ``all``, ``best``,
+            ``first:K`` (K a positive integer) and the teachers' names.
+    """
+    if not teachers:
+        raise SpecError(f"domain {domain!r} has no teachers to record demo set {demo_set!r}; "
+                        "pass a demonstrations file (--demos FILE)")
+    if demo_set in ("all", "best") or demo_set in teachers:
+        return None
+    if demo_set.startswith("first:"):
+        try:
+            k = int(demo_set.split(":", 1)[1])
+        except ValueError:
+            k = 0
+        if k < 1:
+            raise SpecError(f"demo set {demo_set!r}: K in first:K must be a positive integer")
+        return k
+    raise SpecError(f"unknown demo set {demo_set!r}{did_you_mean(demo_set, teachers)}"
+                    f" Use all, best, first:K, a teacher name ({', '.join(teachers)}) "
+                    "or a .csv/.parquet file.")
+
+
+def demos_needed(spec: RunSpec, solver: Any) -> bool:
+    """Whether a run uses its demonstrations: to select features, to imitate or to play.
+
+    RL alone (selector ``all`` with a solver that needs no demonstrations) does not, so it
+    runs on a domain without teachers and without a file.
+    """
+    if getattr(solver, "needs_demos", False):
+        return True
+    if not getattr(solver, "uses_features", True):
+        return spec.solver == "teacher"
+    return spec.selector != "all"
+
+
+def describe_filters(demos: Demonstrations) -> str:
+    """One line: samples and episodes at each filter step of ``demos``."""
+    return "; ".join(f"{c['step']}: {c['samples']} samples, {c['episodes']} episodes"
+                     for c in demos.filter_counts())
 
 
 def _seeds(ss: np.random.SeedSequence, stream: int, n: int) -> tuple[int, ...]:
@@ -206,7 +176,10 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
     deadline = None if spec.timeout is None else time.monotonic() + float(spec.timeout)
     solver = build("solver", spec.solver, spec.solver_params)
     selector = build("selector", spec.selector, spec.selector_params)
-    demos = resolve_demos(spec, env)
+    if demos_needed(spec, solver) or looks_like_file(spec.demos) or env.teachers():
+        demos = resolve_demos(spec, env)
+    else:
+        demos = None
 
     names = list(env.feature_names)
     t_sel = time.perf_counter()
@@ -256,6 +229,7 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
         "wall_seconds": time.perf_counter() - t0,
         "n_demo_samples": 0 if demos is None else len(demos),
         "n_demo_episodes": 0 if demos is None else demos.n_episodes,
+        "demo_filters": None if demos is None else demos.info.get("filters"),
         "key_features_kept": (sorted(key & set(selected)) if key else None),
         "selector_warnings": selector_warnings,
         "policy_score": policy_score,
@@ -280,9 +254,25 @@ def fit_selector(selector: Any, demos: Demonstrations) -> list[str]:
     with warnings.catch_warnings(record=True) as caught:
         # "default": once per place in the code, so a warning raised in a loop costs one record
         warnings.simplefilter("default")
-        selector.fit(demos.features_frame, demos.y, groups=demos.teachers,
-                     episodes=demos.episode_ids)
+        selector.fit(demos.features_frame, demos.y,
+                     **fit_arguments(selector, groups=demos.teachers,
+                                     episodes=demos.episode_ids))
     return _warning_lines(caught)
+
+
+def fit_arguments(selector: Any, **available: Any) -> dict[str, Any]:
+    """The keyword arguments among ``available`` that ``selector.fit`` accepts.
+
+    A selector written to scikit-learn's ``fit(X, y)``, or to ``fit(X, y, groups=None)``,
+    gets only what it declares; one that takes ``**kwargs`` gets everything.
+    """
+    try:
+        sig = inspect.signature(selector.fit)
+    except (TypeError, ValueError):
+        return {}
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()):
+        return available
+    return {k: v for k, v in available.items() if k in sig.parameters}
 
 
 def _warning_lines(caught: list[warnings.WarningMessage]) -> list[str]:
@@ -323,61 +313,3 @@ def run(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = None)
                          provenance=provenance(spec))
 
 
-def jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays inside ``obj`` to plain JSON types."""
-    return json.loads(json.dumps(obj, default=_default)) if obj is not None else None
-
-
-def _default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if hasattr(o, "to_json"):
-        return o.to_json()
-    return str(o)
-
-
-@functools.lru_cache(maxsize=1)
-def _library_versions() -> dict[str, str]:
-    import importlib.metadata as md
-
-    out = {}
-    for lib in ("afd-bench", "numpy", "scipy", "pandas", "scikit-learn", "mlxtend",
-                "gymnasium", "pluggy"):
-        try:
-            out[lib] = md.version(lib)
-        except md.PackageNotFoundError:
-            out[lib] = "not installed"
-    from afd_bench import __version__
-
-    out["afd_bench"] = __version__
-    return out
-
-
-@functools.lru_cache(maxsize=1)
-def _git_commit() -> str | None:
-    import subprocess
-
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
-
-
-def provenance(spec: RunSpec) -> dict[str, Any]:
-    """What produced a result: the resolved spec, plugin origins, library versions, commit."""
-    origins = {}
-    for kind, name in (("domain", spec.domain), ("selector", spec.selector),
-                       ("solver", spec.solver)):
-        entry = plugin_entry(kind, name)
-        origins[kind] = None if entry is None else entry.origin.to_json()
-    return {"spec": spec.to_json(), "run_id": spec.run_id, "plugins": origins,
-            "versions": _library_versions(), "git_commit": _git_commit()}
-
-
-def with_seed(spec: RunSpec, seed: int) -> RunSpec:
-    return replace(spec, seed=seed)

@@ -10,16 +10,20 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata as md
+import inspect
 import os
+import re
 import sys
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import pluggy
 
 from afd_bench import hookspecs
-from afd_bench.errors import DuplicatePluginError, PluginError, UnknownPluginError, did_you_mean
+from afd_bench.errors import DuplicatePluginError, InputError, PluginError, did_you_mean
+from afd_bench.registry import Entry, Origin, Registry
 
 ENTRY_POINT_GROUP = "afd_bench"
 DISABLE_ENV = "AFD_BENCH_DISABLE_PLUGINS"
@@ -49,103 +53,6 @@ KINDS = ("domain", "selector", "solver", "suite")
 
 class PluginLoadWarning(UserWarning):
     """A plugin could not be loaded or failed while registering; the rest still works."""
-
-
-@dataclass(frozen=True)
-class Origin:
-    """Where a registered entry came from: plugin module, distribution and its version."""
-
-    plugin: str
-    package: str
-    version: str
-
-    def __str__(self) -> str:
-        return f"{self.package} {self.version} ({self.plugin})"
-
-    def to_json(self) -> dict[str, str]:
-        return {"plugin": self.plugin, "package": self.package, "version": self.version}
-
-
-@dataclass(frozen=True)
-class Entry:
-    """One registered plugin object (a class, or a suite path) with its origin."""
-
-    kind: str
-    name: str
-    obj: Any
-    origin: Origin
-
-    def to_json(self) -> dict[str, Any]:
-        return {"kind": self.kind, "name": self.name, "summary": self.summary(),
-                **self.origin.to_json()}
-
-    def summary(self) -> str:
-        """One line saying what the entry is: a suite's description, else the docstring's."""
-        if self.kind == "suite" or isinstance(self.obj, str | os.PathLike):
-            return _suite_summary(self.obj)
-        doc = (getattr(self.obj, "__doc__", None) or "").strip().splitlines()
-        return doc[0] if doc else ""
-
-
-def _suite_summary(obj: Any) -> str:
-    """The ``description`` (else ``name``) of a suite given as a TOML path or TOML text."""
-    import tomllib
-
-    try:
-        if isinstance(obj, str) and "\n" in obj:
-            text = obj
-        else:
-            with open(obj, encoding="utf-8") as fh:
-                text = fh.read()
-        data = tomllib.loads(text)
-    except (OSError, TypeError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        return f"(unreadable suite: {type(exc).__name__}: {exc})"
-    return str(data.get("description") or data.get("name") or "")
-
-
-class Registry:
-    """Named entries of one kind; ``add`` raises on a name two plugins claim."""
-
-    def __init__(self, kind: str):
-        self.kind = kind
-        self._entries: dict[str, Entry] = {}
-        self._origin: Origin | None = None
-
-    def add(self, obj: Any, name: str | None = None) -> Any:
-        """Register ``obj`` under ``name`` (default: its ``name`` attribute); returns ``obj``."""
-        name = name if name is not None else getattr(obj, "name", None)
-        if not isinstance(name, str) or not name:
-            raise PluginError(f"a {self.kind} plugin {obj!r} has no string 'name' attribute")
-        origin = self._origin or Origin(getattr(obj, "__module__", "?"), "?", "?")
-        if name in self._entries:
-            other = self._entries[name].origin
-            raise DuplicatePluginError(
-                f"two plugins register a {self.kind} named {name!r}: {other} and {origin}")
-        self._entries[name] = Entry(self.kind, name, obj, origin)
-        return obj
-
-    def get(self, name: str) -> Any:
-        """Return the object registered as ``name`` or raise ``UnknownPluginError``."""
-        try:
-            return self._entries[name].obj
-        except KeyError:
-            raise UnknownPluginError(self.kind, name, self._entries) from None
-
-    def entry(self, name: str) -> Entry:
-        self.get(name)
-        return self._entries[name]
-
-    def names(self) -> list[str]:
-        return sorted(self._entries)
-
-    def entries(self) -> list[Entry]:
-        return [self._entries[n] for n in self.names()]
-
-    def __contains__(self, name: object) -> bool:
-        return name in self._entries
-
-    def __len__(self) -> int:
-        return len(self._entries)
 
 
 @dataclass
@@ -362,30 +269,119 @@ def split_spec(name: str) -> tuple[str, str | None]:
     return (prefix, argument) if sep and prefix and argument else (name, None)
 
 
-def build(kind: str, name: str, params: dict[str, Any] | None = None) -> Any:
-    """Instantiate the ``kind`` plugin ``name`` with ``params``.
+def resolve(kind: str, name: str) -> tuple[Any, Callable[..., Any] | None, str | None]:
+    """The class behind ``name``, and its ``from_spec`` factory and argument for ``prefix:arg``.
 
-    A name ``"prefix:argument"`` that is not registered as such goes to the plugin
-    registered as ``prefix`` through its ``from_spec(argument, **params)`` classmethod — how
-    ``sklearn:<dotted.path>`` selectors and ``gym:<env id>`` domains are spelled.
+    The one lookup every command, suite and the Python API go through: a name registered as
+    such is that class; ``"prefix:argument"`` goes to the class registered as ``prefix``,
+    which must offer ``from_spec(argument, **params)``.
     """
-    from afd_bench.errors import InputError
-
-    params = dict(params or {})
     registry = load_plugins().registry(kind)
     prefix, argument = split_spec(name)
     if name in registry or argument is None:
-        cls, factory = registry.get(name), None
-    else:
-        cls = registry.get(prefix)
-        factory = getattr(cls, "from_spec", None)
-        if factory is None:
-            raise InputError(f"{kind} {prefix!r} does not take an argument after ':' "
-                             f"(got {name!r})")
+        return registry.get(name), None, None
+    cls = registry.get(prefix)  # an unknown prefix: the error names it, with a close match
+    factory = getattr(cls, "from_spec", None)
+    if factory is None:
+        raise InputError(f"{kind} {prefix!r} does not take an argument after ':' "
+                         f"(got {name!r})")
+    return cls, factory, argument
+
+
+def parameters(target: Any) -> dict[str, inspect.Parameter] | None:
+    """The keyword parameters ``target`` (a class or callable) takes; None if it takes any."""
+    try:
+        sig = inspect.signature(target)
+    except (TypeError, ValueError):
+        return None
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()):
+        return None
+    return {n: p for n, p in sig.parameters.items()
+            if p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                          inspect.Parameter.KEYWORD_ONLY)}
+
+
+def accepted_parameters(kind: str, name: str) -> dict[str, inspect.Parameter] | None:
+    """The parameters the plugin ``name`` takes (None: any).
+
+    A registered name takes its class's constructor parameters.  ``prefix:argument`` takes
+    what the class's optional ``spec_parameters(argument)`` says (``sklearn:<path>``: the
+    named class's), else its constructor's.
+    """
+    cls, factory, argument = resolve(kind, name)
+    spec_parameters = getattr(cls, "spec_parameters", None)
+    if factory is not None and spec_parameters is not None:
+        return spec_parameters(argument)
+    return parameters(cls)
+
+
+def check_params(kind: str, name: str, params: dict[str, Any]) -> None:
+    """Raise ``InputError`` for a parameter ``name`` does not take, listing those it does."""
+    known = accepted_parameters(kind, name)
+    if known is None:
+        return
+    for key in params:
+        if key not in known:
+            valid = ", ".join(known) if known else "(none)"
+            raise InputError(f"bad parameters for {kind} {name!r}: it has no parameter "
+                             f"{key!r}{did_you_mean(key, known) or '.'} Its parameters: "
+                             f"{valid}.")
+
+
+def build(kind: str, name: str, params: dict[str, Any] | None = None) -> Any:
+    """Instantiate the ``kind`` plugin ``name`` with ``params`` (see ``resolve``).
+
+    A parameter the plugin does not take is an ``InputError`` that lists the ones it does,
+    with the closest match.
+    """
+    params = dict(params or {})
+    cls, factory, argument = resolve(kind, name)
+    check_params(kind, name, params)
     try:
         return cls(**params) if factory is None else factory(argument, **params)
     except TypeError as exc:
+        unexpected = re.search(r"unexpected keyword argument '([^']+)'", str(exc))
+        if unexpected and unexpected.group(1) in params and factory is not None:
+            known = parameters(cls) or {}  # from_spec passed it on to the class
+            if unexpected.group(1) not in known:
+                raise InputError(f"bad parameters for {kind} {name!r}: it has no parameter "
+                                 f"{unexpected.group(1)!r}"
+                                 f"{did_you_mean(unexpected.group(1), known) or '.'} Its "
+                                 f"parameters: {', '.join(known) or '(none)'}.") from exc
         raise InputError(f"bad parameters for {kind} {name!r}: {exc}") from exc
+
+
+def resolved_params(kind: str, name: str, params: dict[str, Any] | None = None
+                    ) -> dict[str, Any]:
+    """Every parameter of the plugin ``name`` with ``params`` applied and defaults filled in.
+
+    What a result's identity records, so that a changed default is a changed run: the
+    instance's ``get_params()`` where it has one (scikit-learn estimators, solvers), else the
+    constructor's signature with ``params`` bound, plus a domain's own ``params()``.
+    """
+    params = dict(params or {})
+    obj = build(kind, name, params)
+    get = getattr(obj, "get_params", None)
+    if callable(get):
+        try:
+            out = dict(get(deep=False))
+        except TypeError:
+            out = dict(get())
+    else:
+        cls = resolve(kind, name)[0]
+        out = {}
+        known = parameters(cls) or {}
+        for key, p in known.items():
+            if p.default is not inspect.Parameter.empty:
+                out[key] = p.default
+        out.update(params)
+    own = getattr(obj, "params", None)
+    if callable(own):
+        out.update(own())
+    close = getattr(obj, "close", None)
+    if kind == "domain" and callable(close):
+        close()
+    return out
 
 
 def plugin_entry(kind: str, name: str) -> Entry | None:

@@ -11,9 +11,14 @@ solver, seed, ...) are copied out of the spec so the database is easy to query b
     sqlite3 afd-results/results.sqlite \
         "select label, seed, json_extract(metrics, '$.final_mean') from runs"
 
+Each row also records the run's identity (``afd_bench.provenance``: everything its numbers
+depend on).  Storing a run again under another identity moves the old finished row to the
+``superseded`` table first, so a recomputation never loses a result.
+
 The database runs in WAL mode.  Its ``afd_bench_schema`` table records the schema version;
-opening a folder whose database has another version, or a file that is not an afd-bench
-results database, raises a ``StoreError`` that says so instead of touching it.
+a version 1 database (from before identities) is upgraded in place, its rows stale until
+recomputed; opening a folder whose database has another version, or a file that is not an
+afd-bench results database, raises a ``StoreError`` that says so instead of touching it.
 """
 
 from __future__ import annotations
@@ -26,10 +31,20 @@ from pathlib import Path
 from typing import Any
 
 from afd_bench.errors import AfdBenchError, InputError
+from afd_bench.records import RunResult, RunSpec, jsonable
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 FILENAME = "results.sqlite"
 STATUSES = ("ok", "failed", "timeout")
+
+#: results replaced by a recomputation under another identity (stale ones), kept whole
+_SUPERSEDED = """
+CREATE TABLE superseded AS SELECT * FROM runs WHERE 0;
+ALTER TABLE superseded ADD COLUMN superseded_at TEXT;
+"""
+
+#: from schema version 1, which had no identities: its rows are stale until recomputed
+_MIGRATE_1 = "ALTER TABLE runs ADD COLUMN identity TEXT;" + _SUPERSEDED
 
 _SCHEMA = f"""
 CREATE TABLE afd_bench_schema (
@@ -61,14 +76,15 @@ CREATE TABLE runs (
     info TEXT NOT NULL,
     provenance TEXT NOT NULL,
     started_at TEXT,
-    finished_at TEXT NOT NULL
+    finished_at TEXT NOT NULL,
+    identity TEXT
 );
 CREATE INDEX runs_status ON runs (status);
-"""
+""" + _SUPERSEDED
 
 _COLUMNS = ("run_id, experiment, label, domain, demos, selector, solver, seed, scale, status, "
             "error, spec, metrics, selected_features, selector_trace, curve, info, provenance, "
-            "started_at, finished_at")
+            "started_at, finished_at, identity")
 
 
 class StoreError(AfdBenchError):
@@ -143,6 +159,13 @@ class Store:
                     conn.execute("INSERT INTO afd_bench_schema VALUES (?, ?, ?)",
                                  (SCHEMA_VERSION, now(), f"afd-bench {__version__}"))
             row = conn.execute("SELECT version, created_by FROM afd_bench_schema").fetchone()
+            if row is not None and row[0] == 1:
+                with self._transaction():
+                    for statement in _MIGRATE_1.split(";"):
+                        if statement.strip():
+                            conn.execute(statement)
+                    conn.execute("UPDATE afd_bench_schema SET version = ?", (SCHEMA_VERSION,))
+                row = conn.execute("SELECT version, created_by FROM afd_bench_schema").fetchone()
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"{self.path}: damaged results database ({exc}); "
                              "move it away or choose another output folder") from None
@@ -168,9 +191,13 @@ class Store:
             _dumps(spec.to_json()), _dumps(result.metrics), _dumps(list(result.selected_features)),
             None if result.selector_trace is None else _dumps(result.selector_trace),
             _dumps(result.curve), _dumps(result.info), _dumps(result.provenance),
-            started_at, finished_at or now(),
+            started_at, finished_at or now(), (result.provenance or {}).get("identity"),
         )
         with self._transaction():
+            # a finished result made under another identity is kept, not overwritten
+            self._conn.execute(
+                f"INSERT INTO superseded SELECT {_COLUMNS}, ? FROM runs WHERE run_id = ? "
+                "AND status = 'ok' AND identity IS NOT ?", (now(), spec.run_id, row[-1]))
             self._conn.execute(f"INSERT OR REPLACE INTO runs ({_COLUMNS}) VALUES "
                                f"({', '.join('?' * len(row))})", row)
 
@@ -191,8 +218,18 @@ class Store:
         return None if row is None else self._result(row)
 
     def finished_ids(self) -> set[str]:
-        """Ids of the runs stored with status ``ok`` (``compare`` skips these)."""
+        """Ids of the runs stored with status ``ok`` (``compare`` skips those still current)."""
         return {r[0] for r in self._conn.execute("SELECT run_id FROM runs WHERE status = 'ok'")}
+
+    def identities(self) -> dict[str, tuple[str, str | None]]:
+        """``(status, identity)`` of every stored run, by run id (identity None: unknown)."""
+        return {r[0]: (r[1], r[2]) for r in self._conn.execute(
+            "SELECT run_id, status, identity FROM runs")}
+
+    def superseded(self) -> list[Any]:
+        """Results replaced by a recomputation under another identity, oldest first."""
+        return [self._result(r[:-1]) for r in self._conn.execute(
+            f"SELECT {_COLUMNS}, superseded_at FROM superseded ORDER BY rowid")]
 
     def statuses(self) -> dict[str, str]:
         """Status of every stored run, by run id."""
@@ -221,8 +258,6 @@ class Store:
         return iter(self.results())
 
     def _result(self, row: tuple[Any, ...]) -> Any:
-        from afd_bench.experiment import RunResult, RunSpec
-
         names = [c.strip() for c in _COLUMNS.split(",")]
         r = dict(zip(names, row, strict=True))
         try:
@@ -271,6 +306,4 @@ class _Transaction:
 
 
 def _dumps(obj: Any) -> str:
-    from afd_bench.experiment import jsonable
-
     return json.dumps(jsonable(obj), sort_keys=True, allow_nan=True)

@@ -5,15 +5,16 @@ for the built-in domains and solvers.  ``toy_plugin`` registers this module with
 manager through ``load_plugins(extra=[...])``; process-pool workers import it again by name
 (``conftest``), so it stays importable without pytest fixtures being active.
 
-- domain ``toy-line``: walk right along 5 cells to the goal (+1); a random ``noise`` feature
-  the teacher ignores.  Teachers ``steady`` (always right) and ``wobbly`` (right 70%).
-- selector ``toy-pick``: keeps the features listed in ``keep`` (default ``pos``) and records a
-  trace; ``fail=True`` raises inside ``fit``; ``warn="text"`` emits a ``SelectionWarning``
-  (and a ``DeprecationWarning``, which runs leave out).
-- solver ``toy-q``: epsilon-greedy Q-learning in the selected features, reporting through the
-  shared ``train_loop``; ``fail=True`` raises.  Every call of ``learn`` is counted in
-  ``LEARN_CALLS``; when ``INTERRUPT_AT[0]`` equals the call number it raises
-  ``KeyboardInterrupt`` (Ctrl-C stand-in).
+- domain ``toy-line`` (also ``toy-line:5``): walk right along 5 cells to the goal (+1); a
+  random ``noise`` feature the teacher ignores.  Teachers ``steady`` (always right) and
+  ``wobbly`` (right 70%).
+- selector ``toy-pick`` (also ``toy-pick:pos,noise``): keeps the features listed in ``keep``
+  (default ``pos``) and records a trace; ``fail=True`` raises inside ``fit``; ``warn="text"``
+  emits a ``SelectionWarning`` (and a ``DeprecationWarning``, which runs leave out).
+- solver ``toy-q`` (also ``toy-q:EPSILON``): epsilon-greedy Q-learning in the selected
+  features, reporting through the shared ``train_loop``; ``fail=True`` raises.  Every call of
+  ``learn`` is counted in ``LEARN_CALLS``; when ``INTERRUPT_AT[0]`` equals the call number it
+  raises ``KeyboardInterrupt`` (Ctrl-C stand-in).
 """
 
 from __future__ import annotations
@@ -73,6 +74,11 @@ class ToyLine(Domain):
         self.pos = 0
         self.t = 0
 
+    @classmethod
+    def from_spec(cls, argument, **params):
+        """``toy-line:5``: a prefix form registered by a test plugin."""
+        return cls(length=int(argument), **params)
+
     def _obs(self) -> np.ndarray:
         return np.array([self.pos, int(self.np_random.integers(3))], dtype=np.int64)
 
@@ -105,6 +111,11 @@ class ToyPick(DemoSelector):
         self.warn = warn
         self.random_state = random_state
 
+    @classmethod
+    def from_spec(cls, argument, **params):
+        """``toy-pick:pos,noise``: a prefix form registered by a test plugin."""
+        return cls(keep=tuple(argument.split(",")), **params)
+
     def _select(self, X, y, groups, episodes):
         if self.fail:
             raise RuntimeError("toy-pick failed on purpose")
@@ -125,6 +136,11 @@ class ToyQ(Solver):
 
     def __init__(self, *, alpha: float = 0.5, epsilon: float = 0.3, fail: bool = False):
         self.alpha, self.epsilon, self.fail = alpha, epsilon, fail
+
+    @classmethod
+    def from_spec(cls, argument, **params):
+        """``toy-q:0.1``: epsilon after the colon (a prefix form of a test plugin)."""
+        return cls(epsilon=float(argument), **params)
 
     def learn(self, task: Task):
         LEARN_CALLS.append(len(LEARN_CALLS) + 1)

@@ -7,8 +7,9 @@ import pytest
 
 from afd_bench.compare import CompareInterrupted, compare
 from afd_bench.errors import SpecError, UnknownPluginError
+from afd_bench.grid import expand
 from afd_bench.store import Store
-from afd_bench.suites import expand, load_suite, parse_suite
+from afd_bench.suites import load_suite, parse_suite
 
 
 def toy_specs(**overrides):

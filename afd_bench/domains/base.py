@@ -69,6 +69,12 @@ class Domain(gym.Env):
     idle_keep: int | None = None
     gamma: float = 1.0
     max_steps: int = 1000
+    #: the version of the domain's dynamics and teachers: bump it whenever they behave
+    #: differently, so stored results made with the old behaviour are recomputed, not reused
+    data_version: ClassVar[str] = "1"
+    #: episodes each teacher records for a demo set when a run does not say (None: each
+    #: teacher's own ``params["episodes"]``, else 20)
+    default_demo_episodes: int | None = 20
 
     def _init_spaces(self) -> None:
         """Set the Gymnasium spaces from ``cardinalities`` and ``action_names``."""
@@ -91,6 +97,10 @@ class Domain(gym.Env):
     def params(self) -> dict[str, Any]:
         """The constructor parameters, for provenance (override when there are any)."""
         return {}
+
+    def spec_name(self) -> str:
+        """The name this domain is spelled with in run specs and files (default: ``name``)."""
+        return self.name
 
     def describe(self) -> dict[str, Any]:
         """A JSON description of the domain's features and actions."""

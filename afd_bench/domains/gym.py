@@ -86,6 +86,9 @@ class GymDomain(Domain):
         """Build from ``gym:<env id>``."""
         return cls(env_id=argument, **params)
 
+    def spec_name(self) -> str:
+        return f"gym:{self.env_id}"
+
     def params(self) -> dict[str, Any]:
         return {"env_id": self.env_id, "make_kwargs": self.make_kwargs, "factor": self.factor,
                 "exploring_steps": self.exploring_steps, "gamma": self.gamma,

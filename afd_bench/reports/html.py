@@ -128,6 +128,21 @@ def _cell_maps(freq: Any, runs: Sequence[Any], key: str) -> list[dict[str, Any]]
     return maps
 
 
+def _demo_filters(runs: Sequence[Any]) -> str:
+    """The demo set's filter steps as one line, medians over ``runs`` (empty if unrecorded).
+
+    For example ``recorded 1,327 samples (40 episodes) → successful episodes 562 samples (20
+    episodes) → without redundant idle samples 540 samples (20 episodes)``.
+    """
+    by_step: dict[str, list[tuple[int, int]]] = {}
+    for r in runs:
+        for step in ((r.metrics or {}).get("demo_filters") or {}).get("steps") or []:
+            by_step.setdefault(str(step["step"]), []).append((step["samples"], step["episodes"]))
+    return " → ".join(f"{name} {int(np.median([s for s, _ in v])):,} samples "
+                      f"({int(np.median([e for _, e in v])):,} episodes)"
+                      for name, v in by_step.items())
+
+
 def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[str, Any]:
     key = f"s{index}"
     max_return = tables.domain_max_return(domain, runs)
@@ -167,6 +182,7 @@ def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[s
         "n_runs": len(runs), "n_ok": len(ok),
         "demo_samples": int(np.median(samples)) if samples else None,
         "demo_episodes": int(np.median(episodes)) if episodes else None,
+        "demo_filters": _demo_filters(ok),
         "max_return": None if max_return is None or not math.isfinite(max_return)
         else tables.format_value(max_return),
         "comparison": _table(tables.format_comparison(comp)),

@@ -58,7 +58,8 @@ RUN_FIELDS = (
     "status", "error", "metric", "final_mean", "episodes", "episodes_to_converge",
     "episodes_to_max", "steps", "steps_to_converge", "policy_size", "selected_features",
     "n_selected", "selection_seconds", "solver_seconds", "wall_seconds", "n_demo_samples",
-    "n_demo_episodes",
+    "n_demo_episodes", "demo_keep", "demo_drop_idle", "n_demo_samples_recorded",
+    "n_demo_episodes_recorded",
 )
 
 KIND_ORDER = {"teacher": 0, "rl": 1, "lfd": 2, "afd": 3}
@@ -126,6 +127,11 @@ def run_record(result: Any) -> dict[str, Any]:
         "error": result.error,
         "selected_features": list(result.selected_features or []),
     }
+    filters = m.get("demo_filters") or {}
+    steps = filters.get("steps") or [{}]
+    rec.update(demo_keep=filters.get("keep"), demo_drop_idle=filters.get("drop_idle"),
+               n_demo_samples_recorded=steps[0].get("samples"),
+               n_demo_episodes_recorded=steps[0].get("episodes"))
     for key in RUN_FIELDS:
         if key not in rec:
             rec[key] = _num(m.get(key))

@@ -30,6 +30,7 @@ from sklearn.base import clone
 
 from afd_bench.errors import InputError
 from afd_bench.hookspecs import hookimpl
+from afd_bench.plugins import parameters
 from afd_bench.selectors.base import DemoSelector, cv_groups
 
 
@@ -75,6 +76,11 @@ class SklearnSelector(DemoSelector):
     def from_spec(cls, argument: str, **params: Any) -> SklearnSelector:
         """Build from ``sklearn:<argument>``: the rest of the spec is the dotted class path."""
         return cls(estimator=argument, params=params)
+
+    @classmethod
+    def spec_parameters(cls, argument: str) -> dict[str, inspect.Parameter] | None:
+        """``sklearn:<path>`` takes the parameters of the class at ``path``."""
+        return parameters(import_object(argument))
 
     def _build(self) -> Any:
         target = import_object(self.estimator)

@@ -1,0 +1,108 @@
+"""The Python API: run a grid as ``afd-bench compare`` does, and load results as a DataFrame.
+
+::
+
+    import afd_bench
+
+    summary = afd_bench.run_grid("paper", domain="chain", seeds=3, output="chain-results")
+    df = afd_bench.load_results("chain-results")   # one row per run
+    df.groupby("label")["final_mean"].mean()
+
+``run_grid`` takes the same choices as the command (suite, scale, domain, demo sets,
+selectors, solvers, seeds, timeout, ``--set`` assignments, jobs or Dask) and goes through the
+same code: the command line is a thin layer over it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from afd_bench.compare import CompareSummary, compare
+from afd_bench.grid import expand, settings_from_assignments
+from afd_bench.store import Store
+from afd_bench.suites import load_suite
+
+DEFAULT_OUTPUT = "afd-results"
+
+
+def _names(value: str | Sequence[str] | None) -> list[str] | None:
+    if value is None:
+        return None
+    if isinstance(value, str):
+        return [n.strip() for n in value.split(",") if n.strip()]
+    return [str(n) for n in value]
+
+
+def run_grid(suite: str | Path = "paper", *, scale: str = "quick",
+             output: str | Path = DEFAULT_OUTPUT, domain: str | None = None,
+             demos: str | Sequence[str] | None = None,
+             selectors: str | Sequence[str] | None = None,
+             solvers: str | Sequence[str] | None = None, seeds: int | Sequence[int] | None = None,
+             timeout: float | None = None, keep: str | None = None,
+             drop_idle: bool | None = None,
+             settings: Mapping[str, Any] | Sequence[str] | None = None, jobs: int = 1,
+             dask: Any = None, progress: Callable[[dict[str, Any]], None] | None = None,
+             report: bool = True) -> CompareSummary:
+    """Run a grid into ``output`` and (by default) write ``output/report.html``.
+
+    Args:
+        suite: a suite name (``"paper"``) or a TOML file.
+        scale: the suite's scale (``"quick"`` or ``"full"``).
+        output: the results folder; finished runs there are reused while their identity
+            holds (``afd_bench.provenance``), stale ones recomputed.
+        domain: only the suite's experiments on this domain (``--domain``).
+        demos: demo sets (``--demos``): names or files, a list or comma-separated.
+        selectors: a grid of selectors (``--selectors``), a list or comma-separated.
+        solvers: a grid of solvers (``--solvers``), a list or comma-separated.
+        seeds: a count (seeds 0..N-1) or a list of seeds.
+        timeout: seconds per run.
+        keep: ``"successful"`` or ``"all"`` episodes of the demonstrations.
+        drop_idle: False keeps redundant idle samples.
+        settings: further overrides, as ``--set`` takes them: ``["budget.episodes=500",
+            "selector.tol=0.01"]`` or ``{"budget.episodes": 500}``.
+        jobs: local worker processes (1: this process).
+        dask: a Dask scheduler address or ``distributed.Client`` (overrides ``jobs``).
+        progress: called with progress events (``afd_bench.compare``), first
+            ``{"event": "grid", "suite", "scale", "output", "title", "runs"}``.
+        report: write the HTML report when the grid is done.
+
+    Returns:
+        The ``CompareSummary`` (``exit_code`` 1 when a run failed or timed out).
+    """
+    loaded = load_suite(suite)
+    overrides: dict[str, Any] = settings_from_assignments(settings or ())
+    overrides.update({k: v for k, v in {
+        "domain": domain, "demos": _names(demos), "selectors": _names(selectors),
+        "solvers": _names(solvers), "seeds": list(seeds) if isinstance(seeds, Sequence)
+        else seeds, "timeout": timeout, "keep": keep, "drop_idle": drop_idle,
+    }.items() if v is not None})
+    specs = expand(loaded, scale, overrides)
+    title = f"afd-bench: {loaded.name} suite ({scale})" + (f", {domain}" if domain else "")
+    out = Path(output)
+    emit = progress or (lambda event: None)
+    with Store(out) as store:
+        store.set_meta("last_compare", {"suite": loaded.name, "scale": scale, "title": title})
+        emit({"event": "grid", "suite": loaded.name, "scale": scale, "output": str(out),
+              "title": title, "runs": len(specs)})
+        summary = compare(specs, store, jobs=jobs, dask=dask, progress=progress)
+        results = [r for r in (store.get(s.run_id) for s in specs) if r is not None]
+    if report:
+        from afd_bench.reports import write_html
+
+        summary.report_path = write_html(results, out / "report.html", title=title)
+    return summary
+
+
+def load_results(folder: str | Path, status: str | None = None) -> Any:
+    """The runs stored in ``folder`` as a pandas DataFrame, one row per run.
+
+    The columns are those of ``afd-bench report --format json`` (``reports.tables
+    .RUN_FIELDS``); ``status`` keeps only the runs with that status (``ok``, ``failed`` or
+    ``timeout``).
+    """
+    from afd_bench.reports.tables import runs_table
+
+    with Store(folder, create=False) as store:
+        return runs_table(store.results(status))

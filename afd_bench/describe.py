@@ -1,0 +1,154 @@
+"""``afd-bench describe KIND NAME``: a plugin's parameters, and a domain's features.
+
+A plugin's parameters come from its constructor's signature (names and defaults) and its
+docstring's ``Args:`` section (Google style, one line each); a domain also lists its
+features with cardinalities and value labels, its actions, metric and teachers; a suite its
+experiments and methods.  ``describe(kind, name)`` returns JSON; ``format_description``
+the text the command prints.
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+from typing import Any
+
+from afd_bench.errors import InputError, UnknownPluginError
+from afd_bench.plugins import KINDS, build, load_plugins, parameters, plugin_entry, resolve
+from afd_bench.records import jsonable
+
+_SECTION = re.compile(r"^\s*(Args|Arguments|Parameters|Attributes|Returns|Raises|Yields|"
+                      r"Examples?|Notes?):\s*$")
+_ITEM = re.compile(r"^(\s*)(\*{0,2}\w+)\s*(?:\([^)]*\))?\s*:\s*(.*)$")
+
+
+def arg_docs(obj: Any) -> dict[str, str]:
+    """The first sentence of each entry of ``obj``'s docstring ``Args:`` section."""
+    lines = (inspect.getdoc(obj) or "").splitlines()
+    docs: dict[str, list[str]] = {}
+    in_args, indent, current = False, None, None
+    for line in lines:
+        section = _SECTION.match(line)
+        if section:
+            in_args = section.group(1) in ("Args", "Arguments")
+            indent = current = None
+            continue
+        if not in_args:
+            continue
+        if line.strip() and not line.startswith(" "):
+            in_args = False  # back at the docstring's own indentation: the section ended
+            continue
+        item = _ITEM.match(line)
+        width = len(line) - len(line.lstrip())
+        if item and (indent is None or width == indent):
+            indent, current = width, item.group(2).lstrip("*")
+            docs[current] = [item.group(3).strip()]
+        elif current is not None and line.strip():
+            docs[current].append(line.strip())
+    return {k: _first_sentence(" ".join(v)) for k, v in docs.items()}
+
+
+def _first_sentence(text: str) -> str:
+    match = re.match(r"(.+?\.)(\s|$)", text)
+    return (match.group(1) if match else text).strip()
+
+
+def _default(p: inspect.Parameter) -> Any:
+    if p.default is inspect.Parameter.empty:
+        return "(required)"
+    value = jsonable(p.default)
+    return value if isinstance(value, str | int | float | bool | list | dict) or value is None \
+        else repr(p.default)
+
+
+def describe(kind: str, name: str) -> dict[str, Any]:
+    """What the ``kind`` plugin ``name`` is, where it came from and what it takes."""
+    if kind not in KINDS:
+        raise InputError(f"unknown kind {kind!r}; use one of {', '.join(KINDS)}")
+    entry = plugin_entry(kind, name)
+    if entry is None:
+        raise UnknownPluginError(kind, name, load_plugins().registry(kind).names())
+    out: dict[str, Any] = {"kind": kind, "name": name, "summary": entry.summary(),
+                           **entry.origin.to_json()}
+    if kind == "suite":
+        return {**out, **_suite(name)}
+    cls, factory, argument = resolve(kind, name) if ":" in name else (entry.obj, None, None)
+    if factory is None and getattr(cls, "from_spec", None) is not None:
+        out["spelled"] = f"{entry.name}:ARGUMENT -- " + _first_sentence(
+            (inspect.getdoc(cls.from_spec) or "").replace("\n", " "))
+    docs = {**arg_docs(cls.__init__), **arg_docs(cls)}
+    known = parameters(cls) or {}
+    out["parameters"] = [{"name": n, "default": _default(p), "doc": docs.get(n, "")}
+                         for n, p in known.items()]
+    if kind == "domain":
+        out.update(_domain(name))
+    return out
+
+
+def _domain(name: str) -> dict[str, Any]:
+    env = build("domain", name)
+    try:
+        labels = dict(getattr(env, "value_labels", {}) or {})
+        return {
+            "metric": env.metric, "max_return": env.max_return, "gamma": env.gamma,
+            "max_steps": env.max_steps, "data_version": getattr(env, "data_version", None),
+            "default_demo_episodes": getattr(env, "default_demo_episodes", None),
+            "features": [{"name": n, "cardinality": int(c),
+                          **({"values": list(labels[n])} if n in labels else {})}
+                         for n, c in zip(env.feature_names, env.cardinalities, strict=True)],
+            "actions": list(env.action_names), "idle_action": env.idle_action,
+            "key_features": list(env.key_features),
+            "teachers": [t.to_json() for t in env.teachers()],
+        }
+    finally:
+        env.close()
+
+
+def _suite(name: str) -> dict[str, Any]:
+    from afd_bench.suites import load_suite
+
+    suite = load_suite(name)
+    return {"scales": suite.scales(), "experiments": [
+        {"name": n, "title": e.get("title", ""), "domain": e["domain"],
+         "methods": [m["label"] for m in e["methods"]]} for n, e in suite.experiments.items()]}
+
+
+def format_description(d: dict[str, Any]) -> str:
+    """The text ``afd-bench describe`` prints for ``describe()``'s result."""
+    lines = [f"{d['kind']} {d['name']}: {d['summary']}".rstrip(": "),
+             f"  from {d['package']} {d['version']} ({d['plugin']})"]
+    if d.get("spelled"):
+        lines.append(f"  spelled {d['spelled']}")
+    params = d.get("parameters")
+    if params is not None:
+        lines.append("parameters:" if params else "parameters: (none)")
+        width = max([len(p["name"]) for p in params] + [4])
+        for p in params:
+            doc = f"  {p['doc']}" if p["doc"] else ""
+            lines.append(f"  {p['name']:<{width}}  = {p['default']!r}{doc}")
+    if d["kind"] == "domain":
+        lines.append(f"metric: {d['metric']}" + (f" (max {d['max_return']})"
+                                                 if d["max_return"] is not None else "")
+                     + f"; gamma {d['gamma']}; at most {d['max_steps']} steps")
+        lines.append(f"features ({len(d['features'])}):")
+        if d["key_features"]:
+            lines.append(f"  key features (ground truth, never shown to selectors): "
+                         f"{', '.join(d['key_features'])}")
+        for f in d["features"][:40]:
+            values = f"  values {', '.join(map(str, f['values']))}" if "values" in f else ""
+            key = "  (key)" if f["name"] in d["key_features"] else ""
+            lines.append(f"  {f['name']}  {f['cardinality']}{values}{key}")
+        if len(d["features"]) > 40:
+            lines.append(f"  ... and {len(d['features']) - 40} more (--json lists all)")
+        lines.append(f"actions: {', '.join(d['actions'])}")
+        lines.append(f"teachers ({len(d['teachers'])}):" if d["teachers"]
+                     else "teachers: none (give a demonstrations file)")
+        for t in d["teachers"]:
+            lines.append(f"  {t['name']}  {t['skill']}  {t['style']}".rstrip())
+    if d["kind"] == "suite":
+        lines.append(f"scales: {', '.join(d['scales'])}")
+        for e in d["experiments"]:
+            lines.append(f"  {e['name']} ({e['domain']}): {e['title']}")
+            for m in e["methods"]:
+                lines.append(f"    {m}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,314 @@
+"""Executors: run a grid's runs in this process, in local worker processes, or on Dask.
+
+Each executor is an iterator of ``(result, started_at, finished_at)`` as runs finish, which
+also knows the runs in flight (``_Runs``) and reports them as ``run_start`` and ``tick``
+progress events (see ``afd_bench.compare``):
+
+- in-process (``jobs=1``): progress reports each run's episodes;
+- local processes (``jobs=N``): a ``ProcessPoolExecutor`` with the ``spawn`` start method;
+  workers ignore Ctrl-C, so only the coordinator handles it;
+- Dask distributed (``dask="tcp://scheduler:8786"`` or a ``distributed.Client``): workers
+  need afd_bench and the same plugins installed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import os
+import signal
+import traceback
+import uuid
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from afd_bench.errors import AfdBenchError, InputError
+from afd_bench.experiment import run
+from afd_bench.plugins import DISABLE_ENV, PluginLoadWarning, extra_plugins, load_plugins
+from afd_bench.provenance import provenance
+from afd_bench.records import RunResult, RunSpec
+from afd_bench.store import now
+
+Progress = Callable[[dict[str, Any]], None]
+
+
+class WorkersDied(AfdBenchError):
+    """A worker process died (killed, out of memory, could not start): the pool is gone."""
+
+
+# -- executors --------------------------------------------------------------------------------
+#: seconds between ``tick`` events (and between polls of the workers) while runs are in flight
+TICK_SECONDS = 1.0
+
+
+class _Runs:
+    """An executor's results, as they finish, and the runs in flight (named on Ctrl-C).
+
+    ``body(runs, *args)`` is the executor's generator; it reports through ``started``,
+    ``running``, ``finished`` and ``tick``, which emit ``run_start`` and ``tick`` events.
+    """
+
+    def __init__(self, emit: Progress | None, body: Callable[..., Iterator[Any]], *args: Any):
+        import time
+
+        self.emit: Progress = emit or (lambda event: None)
+        self.clock = time.monotonic
+        self.begun = self.last_tick = self.clock()
+        self.flight: dict[str, RunSpec] = {}
+        self.seen: set[str] = set()
+        self._body: Any = body(self, *args)  # a generator
+
+    def __iter__(self) -> _Runs:
+        return self
+
+    def __next__(self) -> tuple[RunResult, str, str]:
+        return next(self._body)
+
+    def close(self) -> None:
+        self._body.close()
+
+    @property
+    def in_flight(self) -> list[RunSpec]:
+        """The runs started and not yet finished, in the order they started."""
+        return list(self.flight.values())
+
+    def started(self, spec: RunSpec) -> None:
+        if spec.run_id not in self.flight:
+            self.flight[spec.run_id] = spec
+        if spec.run_id not in self.seen:
+            self.seen.add(spec.run_id)
+            self.emit({"event": "run_start", "spec": spec, "in_flight": self.in_flight})
+
+    def running(self, specs: Sequence[RunSpec]) -> None:
+        """The runs now in flight (a poll of the workers): ``run_start`` for the new ones."""
+        ids = {s.run_id for s in specs}
+        for run_id in [r for r in self.flight if r not in ids]:
+            del self.flight[run_id]  # e.g. a Dask task whose worker left, rescheduled
+        for spec in specs:
+            self.started(spec)
+
+    def finished(self, spec: RunSpec) -> None:
+        self.started(spec)  # every run_done follows a run_start, even a run faster than a poll
+        self.flight.pop(spec.run_id, None)
+
+    def tick(self, workers: int) -> None:
+        """Emit ``tick`` if ``TICK_SECONDS`` passed since the last one."""
+        t = self.clock()
+        if t - self.last_tick >= TICK_SECONDS:
+            self.last_tick = t
+            self.emit({"event": "tick", "in_flight": self.in_flight,
+                       "elapsed": t - self.begun, "workers": workers})
+
+
+def run_serial(todo: list[RunSpec], emit: Progress | None) -> _Runs:
+    return _Runs(emit, _serial, todo)
+
+
+def _serial(runs: _Runs, todo: list[RunSpec]) -> Iterator[tuple[RunResult, str, str]]:
+    for spec in todo:
+        runs.started(spec)
+
+        def on_episodes(info: dict[str, Any], spec: RunSpec = spec) -> None:
+            runs.emit({"event": "episodes", "spec": spec, **info})
+            runs.tick(1)
+
+        started = now()
+        result = run(spec, on_episodes)
+        runs.finished(spec)
+        yield result, started, now()
+
+
+def run_in_worker(spec: RunSpec, extra: tuple[str, ...] = ()) -> tuple[RunResult, str, str]:
+    """Run one spec in a worker (process pool or Dask); plugins are loaded on first use.
+
+    ``extra`` names plugin modules registered in the coordinator with
+    ``load_plugins(extra=...)``; the worker imports and registers the same.
+    """
+    _ensure_plugins(extra)
+    started = now()
+    return run(spec), started, now()
+
+
+def _ensure_plugins(extra: tuple[str, ...]) -> None:
+    current = tuple(getattr(m, "__name__", "") for m in extra_plugins())
+    if current != tuple(extra):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PluginLoadWarning)
+            load_plugins(extra=[importlib.import_module(n) for n in extra])
+
+
+def _init_worker(extra: tuple[str, ...], disable: str | None) -> None:
+    """Process-pool initializer: ignore Ctrl-C (the coordinator handles it), load plugins."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if disable is not None:
+        os.environ[DISABLE_ENV] = disable
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PluginLoadWarning)
+        load_plugins(refresh=True, extra=[importlib.import_module(n) for n in extra])
+
+
+def _extra_names() -> tuple[str, ...]:
+    """Module names of the extra plugins, which worker processes import again."""
+    names = []
+    for module in extra_plugins():
+        name = getattr(module, "__name__", None)
+        if not isinstance(name, str) or getattr(module, "__spec__", None) is None:
+            raise AfdBenchError(f"the extra plugin {module!r} is not an importable module, so "
+                                "worker processes cannot load it; run with jobs=1")
+        names.append(name)
+    return tuple(names)
+
+
+def _crashed(spec: RunSpec, exc: BaseException) -> RunResult:
+    """A run whose worker died or could not return it: stored as failed."""
+    tb = "".join(traceback.format_exception(exc))
+    return RunResult(spec=spec, status="failed",
+                     error=f"the worker running it failed: {type(exc).__name__}: {exc}\n\n{tb}",
+                     provenance=provenance(spec))
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT in this block (main thread only), so processes started in it do too."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def run_processes(todo: list[RunSpec], jobs: int, emit: Progress | None = None) -> _Runs:
+    return _Runs(emit, _processes, todo, jobs)
+
+
+def _processes(runs: _Runs, todo: list[RunSpec], jobs: int
+               ) -> Iterator[tuple[RunResult, str, str]]:
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_init_worker,
+                               initargs=(_extra_names(), os.environ.get(DISABLE_ENV)))
+    clean = False
+    try:
+        with _sigint_ignored():  # workers start with Ctrl-C ignored (inherited)
+            futures = {pool.submit(run_in_worker, spec, _extra_names()): spec for spec in todo}
+        pending = list(futures)  # in submission order
+        while pending:
+            done, _ = wait(pending, timeout=TICK_SECONDS, return_when=FIRST_COMPLETED)
+            for fut in [f for f in pending if f in done]:
+                pending.remove(fut)
+                try:
+                    out = fut.result()
+                except BrokenProcessPool as exc:
+                    # Which run killed its worker is unknown, and the others did not fail:
+                    # keep what finished and let a rerun retry the rest.
+                    raise WorkersDied(f"a worker process died ({exc}); finished runs are "
+                                      "saved; run the same command again to resume") from exc
+                except Exception as exc:
+                    out = (_crashed(futures[fut], exc), now(), now())
+                runs.finished(futures[fut])
+                yield out
+            # A future is "running" once the pool moved it to its call queue, which holds up
+            # to one run more than the workers; the queue is FIFO, so the first ``jobs`` of
+            # them, in submission order, are the runs the workers hold.
+            runs.running([futures[f] for f in pending if f.running() or f.done()][:jobs])
+            runs.tick(jobs)
+        clean = True
+    finally:
+        if clean:
+            pool.shutdown(wait=True)
+        else:
+            # Interrupted (or the consumer stopped): stop the workers now instead of waiting
+            # for their runs; ProcessPoolExecutor has no public way to do that before 3.14.
+            processes = list(getattr(pool, "_processes", {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for proc in processes:
+                proc.terminate()
+            for proc in processes:
+                proc.join(timeout=5)
+
+
+def run_dask(todo: list[RunSpec], dask: Any, emit: Progress | None = None) -> _Runs:
+    return _Runs(emit, _dask_runs, todo, dask)
+
+
+def _dask_running(client: Any, pending: list[Any], by_key: dict[Any, RunSpec]
+                  ) -> tuple[list[RunSpec], int] | None:
+    """The runs Dask workers are running (approximately), and the number of worker threads.
+
+    The scheduler lists the tasks sent to each worker, which may be a few more than its
+    threads; the earliest submitted of them, up to its thread count, are taken as running.
+    """
+    try:
+        processing = client.processing()
+        threads = client.nthreads()
+    except Exception:  # the scheduler is busy or gone: the futures will tell
+        return None
+    order = {f.key: i for i, f in enumerate(pending)}
+    running: list[tuple[int, RunSpec]] = []
+    for worker, keys in processing.items():
+        mine = sorted(order[k] for k in keys if k in order)
+        running += [(i, by_key[pending[i].key]) for i in mine[:max(1, threads.get(worker, 1))]]
+    return [spec for _, spec in sorted(running, key=lambda p: p[0])], sum(threads.values())
+
+
+def _dask_runs(runs: _Runs, todo: list[RunSpec], dask: Any
+               ) -> Iterator[tuple[RunResult, str, str]]:
+    import queue
+
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError("the Dask executor needs the 'distributed' package: "
+                         "pip install 'afd-bench[dask]'") from None
+    own = not isinstance(dask, Client)
+    if own:
+        try:
+            client = Client(dask, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"cannot connect to the Dask scheduler at {dask!r}: {exc}") from None
+    else:
+        client = dask
+    futures = []
+    try:
+        extra, token = _extra_names(), uuid.uuid4().hex[:8]
+        futures = [client.submit(run_in_worker, spec, extra, pure=False,
+                                 key=f"afd-run-{spec.run_id}-{token}") for spec in todo]
+        by_key = {f.key: spec for f, spec in zip(futures, todo, strict=True)}
+        finished: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        for fut in futures:
+            fut.add_done_callback(finished.put)  # called in another thread
+        left, threads = list(futures), 0
+        while left:
+            keys = set()
+            with contextlib.suppress(queue.Empty):
+                keys.add(finished.get(timeout=TICK_SECONDS).key)
+                while True:
+                    keys.add(finished.get_nowait().key)
+            for fut in [f for f in left if f.key in keys]:
+                left.remove(fut)
+                try:
+                    out = fut.result()
+                except Exception as exc:
+                    out = (_crashed(by_key[fut.key], exc), now(), now())
+                runs.finished(by_key[fut.key])
+                yield out
+            polled = _dask_running(client, left, by_key) if left else None
+            if polled is not None:
+                runs.running(polled[0])
+                threads = polled[1] or threads
+            runs.tick(threads)
+    finally:
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            client.cancel(pending)
+        if own:
+            client.close()

@@ -1,0 +1,370 @@
+"""Grids: a suite and its overrides -> the checked list of ``RunSpec`` to run.
+
+``expand(suite, scale, overrides)`` is what ``afd-bench compare``, ``afd_bench.run_grid`` and
+scripts use: experiments x demo sets x methods x seeds, with the settings layered as the
+suite format describes (``afd_bench.suites``) and the overrides (the command line) last.
+Before any run starts, ``check_specs`` builds every distinct domain, selector and solver
+through the one construction path (``plugins.build``, ``prefix:argument`` names included),
+reads every demonstrations file and binds it to its domain, and checks every demo set, so a
+bad name, parameter or file stops the grid with one clear error (exit code 2).
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from afd_bench.demos import KEEP, read_demos
+from afd_bench.errors import InputError, SpecError, UnknownPluginError, did_you_mean
+from afd_bench.experiment import check_demo_set, demos_needed
+from afd_bench.plugins import accepted_parameters, build, resolve
+from afd_bench.provenance import looks_like_file
+from afd_bench.records import RunSpec
+from afd_bench.solvers.base import Budget, EvalSettings
+from afd_bench.suites import SETTINGS, TABLES, Suite, check_keys
+
+#: what ``expand``'s overrides may hold: filters, the settings, and plugin parameters
+#: (``selector_params``/``solver_params`` apply to every plugin of the grid that takes them)
+OVERRIDE_KEYS = ("domain", "experiments", "selectors", "solvers", "selector_params",
+                 "solver_params", *SETTINGS)
+
+
+#: the first part of a ``--set`` key and the setting it goes to
+_SET_TABLES = {"selector": "selector_params", "solver": "solver_params",
+               "domain": "domain_params", "budget": "budget", "evaluation": "evaluation"}
+
+
+def settings_from_assignments(items: Mapping[str, Any] | Iterable[str]) -> dict[str, Any]:
+    """Overrides from ``--set`` assignments: ``budget.episodes=5000``, ``selector.tol=0.01``.
+
+    A key is a setting (``seeds``, ``demo_episodes``, ``keep``, ``timeout``, ...) or
+    ``TABLE.KEY`` with TABLE one of ``selector``, ``solver`` (parameters of every plugin of
+    that kind in the grid that takes KEY), ``domain`` (the domain's parameters), ``budget``
+    and ``evaluation``.  Text values are read as TOML (``5000``, ``0.01``, ``true``,
+    ``"text"``, ``[1, 2]``); what is not TOML stays text.  A mapping is taken as already
+    split (its values are not parsed).
+    """
+    pairs: list[tuple[str, Any]] = []
+    if isinstance(items, Mapping):
+        pairs = list(items.items())
+    else:
+        for item in items:
+            key, sep, text = str(item).partition("=")
+            if not sep or not key.strip():
+                raise SpecError(f"--set {item!r}: expected KEY=VALUE, e.g. budget.episodes=500")
+            pairs.append((key.strip(), _toml_value(text.strip())))
+    out: dict[str, Any] = {}
+    plain = [k for k in SETTINGS if k not in TABLES]
+    allowed = [*plain, *(f"{t}.KEY" for t in _SET_TABLES)]
+    for key, value in pairs:
+        table, dot, sub = key.partition(".")
+        if dot and table in _SET_TABLES and sub:
+            out.setdefault(_SET_TABLES[table], {})[sub] = value
+        elif not dot and key in plain:
+            out[key] = value
+        else:
+            raise SpecError(f"--set {key}: unknown setting{did_you_mean(key, allowed) or '.'}"
+                            f" Use one of: {', '.join(allowed)}.")
+    return out
+
+
+def _toml_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _merge(layers: Iterable[Mapping[str, Any]], keys: Iterable[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for layer in layers:
+        for key in keys:
+            if key not in layer:
+                continue
+            value = layer[key]
+            if key in TABLES:
+                out[key] = {**out.get(key, {}), **dict(value)}
+            else:
+                out[key] = value
+    return out
+
+
+def _seeds(value: Any, where: str) -> list[int]:
+    if isinstance(value, bool):
+        raise SpecError(f"{where}: seeds must be a count or a list of integers, got {value!r}")
+    if isinstance(value, int):
+        if value < 1:
+            raise SpecError(f"{where}: seeds must be at least 1, got {value}")
+        return list(range(value))
+    if (isinstance(value, list) and value
+            and all(isinstance(s, int) and not isinstance(s, bool) for s in value)):
+        return list(dict.fromkeys(value))
+    raise SpecError(f"{where}: seeds must be a count or a list of integers, got {value!r}")
+
+
+def _demo_sets(value: Any, where: str) -> list[str]:
+    sets = [value] if isinstance(value, str) else value
+    if not isinstance(sets, list) or not sets or not all(isinstance(d, str) for d in sets):
+        raise SpecError(f"{where}: demos must be a demo set name or a list of them, "
+                        f"got {value!r}")
+    return list(dict.fromkeys(sets))
+
+
+def _filters(settings: Mapping[str, Any], where: str) -> tuple[str | None, bool | None]:
+    keep, drop_idle = settings.get("keep"), settings.get("drop_idle")
+    if keep is not None and keep not in KEEP:
+        raise SpecError(f"{where}: keep must be one of {', '.join(KEEP)}, got {keep!r}")
+    if drop_idle is not None and not isinstance(drop_idle, bool):
+        raise SpecError(f"{where}: drop_idle must be true or false, got {drop_idle!r}")
+    return keep, drop_idle
+
+
+def _grid_methods(exp: dict[str, Any], selectors: list[str] | None,
+                  solvers: list[str] | None) -> list[dict[str, Any]]:
+    """The experiment's methods, or the selectors x solvers grid the overrides ask for.
+
+    When only one axis is given, the other comes from the experiment's methods.  A grid cell
+    that matches a method of the experiment is that method (with its label and parameters);
+    otherwise it takes the selector's and the solver's settings from the first method using
+    each, and the label ``"selector + solver"``.
+    """
+    methods = exp["methods"]
+    if not selectors and not solvers:
+        return methods
+    sel_axis = selectors or list(dict.fromkeys(m["selector"] for m in methods))
+    sol_axis = solvers or list(dict.fromkeys(m["solver"] for m in methods))
+    out = []
+    for sel in sel_axis:
+        for sol in sol_axis:
+            same = [m for m in methods if m["selector"] == sel and m["solver"] == sol]
+            if same:
+                out.extend(same)
+                continue
+            by_sel: dict[str, Any] = next((m for m in methods if m["selector"] == sel), {})
+            by_sol: dict[str, Any] = next((m for m in methods if m["solver"] == sol), {})
+            cell: dict[str, Any] = {k: v for k, v in by_sol.items()
+                                    if k not in ("label", "selector", "selector_params", "scale")}
+            cell.update(selector=sel, solver=sol, label=f"{sel} + {sol}")
+            if "selector_params" in by_sel:
+                cell["selector_params"] = by_sel["selector_params"]
+            scales: dict[str, dict[str, Any]] = {}
+            for scale, settings in by_sol.get("scale", {}).items():
+                scales[scale] = {k: v for k, v in settings.items() if k != "selector_params"}
+            for scale, settings in by_sel.get("scale", {}).items():
+                if "selector_params" in settings:
+                    scales.setdefault(scale, {})["selector_params"] = settings["selector_params"]
+            cell["scale"] = scales
+            out.append(cell)
+    return out
+
+
+class _PluginOverrides:
+    """``selector_params``/``solver_params`` overrides, applied where a plugin takes them."""
+
+    def __init__(self, kind: str, params: Mapping[str, Any]):
+        self.kind, self.params = kind, dict(params)
+        self.used: set[str] = set()
+        self.names: list[str] = []
+        self.known: set[str] = set()
+
+    def for_plugin(self, name: str) -> dict[str, Any]:
+        if not self.params:
+            return {}
+        self.names.append(name)
+        known = accepted_parameters(self.kind, name)
+        self.known.update(known or ())
+        taken = {k: v for k, v in self.params.items() if known is None or k in known}
+        self.used.update(taken)
+        return taken
+
+    def check_all_used(self) -> None:
+        unused = [k for k in self.params if k not in self.used]
+        if unused:
+            names = ", ".join(dict.fromkeys(self.names)) or "(none)"
+            raise SpecError(f"no {self.kind} of the grid takes the parameter {unused[0]!r}"
+                            f"{did_you_mean(unused[0], self.known) or '.'} Its {self.kind}s: "
+                            f"{names}; 'afd-bench describe {self.kind} NAME' lists a "
+                            "plugin's parameters.")
+
+
+def expand(suite: Suite, scale: str = "quick",
+           overrides: Mapping[str, Any] | None = None) -> list[RunSpec]:
+    """The runs of ``suite`` at ``scale``: experiments x demo sets x methods x seeds.
+
+    Args:
+        suite: a loaded suite (``afd_bench.suites.load_suite``).
+        scale: which ``scale.<name>`` settings apply (``quick`` or ``full``).
+        overrides: the last layer of settings (``seeds``, ``demos``, ``timeout``, ``budget``,
+            ``keep``, ...) plus filters: ``domain`` keeps the experiments on that domain
+            (when there are none and both ``selectors`` and ``solvers`` are given, one
+            experiment named after the domain is made from the defaults), ``experiments``
+            keeps those named, and ``selectors``/``solvers`` (lists of names) replace the
+            methods by a grid (see ``_grid_methods``).  ``selector_params`` and
+            ``solver_params`` go to every selector (solver) of the grid that takes each key.
+            Demonstrations files given here without ``domain`` choose the experiments on
+            the domain the files record.
+
+    Raises:
+        SpecError: a bad scale, filter, setting, parameter or demo set (names where it is).
+        UnknownPluginError: a domain, selector or solver name no plugin registered.
+        DemonstrationsError: a demonstrations file that cannot be read or does not fit its
+            domain.
+    """
+    overrides = {k: v for k, v in dict(overrides or {}).items() if v is not None}
+    check_keys(overrides, OVERRIDE_KEYS, "overrides")
+    if scale not in suite.scales():
+        raise SpecError(f"unknown scale {scale!r}{did_you_mean(scale, suite.scales())}"
+                        f" Suite {suite.name!r} has: {', '.join(suite.scales())}.")
+    overrides = _with_file_domain(overrides)
+    experiments = _select_experiments(suite, overrides)
+    selectors, solvers = overrides.get("selectors"), overrides.get("solvers")
+    sel_over = _PluginOverrides("selector", overrides.pop("selector_params", {}))
+    sol_over = _PluginOverrides("solver", overrides.pop("solver_params", {}))
+    specs: list[RunSpec] = []
+    for name, exp in experiments.items():
+        where = f"{suite.source}: [experiments.{name}]"
+        for method in _grid_methods(exp, selectors, solvers):
+            layers = [suite.defaults, exp, method]
+            layers += [layer.get("scale", {}).get(scale, {}) for layer in layers]
+            layers.append(overrides)
+            settings = _merge(layers, ("selector_params", "solver_params", *SETTINGS))
+            mwhere = f"{where} method {method['label']!r}"
+            keep, drop_idle = _filters(settings, mwhere)
+            selector_params = {**settings.get("selector_params", {}),
+                               **sel_over.for_plugin(method["selector"])}
+            solver_params = {**settings.get("solver_params", {}),
+                             **sol_over.for_plugin(method["solver"])}
+            for demos in _demo_sets(settings.get("demos", "all"), mwhere):
+                for seed in _seeds(settings.get("seeds", 1), mwhere):
+                    specs.append(RunSpec(
+                        domain=exp["domain"], selector=method["selector"],
+                        solver=method["solver"], seed=seed, demos=demos,
+                        demo_episodes=settings.get("demo_episodes"),
+                        domain_params=dict(settings.get("domain_params", {})),
+                        selector_params=dict(selector_params),
+                        solver_params=dict(solver_params),
+                        budget=dict(settings.get("budget", {})),
+                        evaluation=dict(settings.get("evaluation", {})),
+                        scale=scale, timeout=_timeout(settings.get("timeout"), mwhere),
+                        max_table_entries=int(settings.get("max_table_entries", 2_000_000)),
+                        label=method["label"], experiment=name, keep=keep,
+                        drop_idle=drop_idle))
+    sel_over.check_all_used()
+    sol_over.check_all_used()
+    check_specs(specs)
+    return list({s.run_id: s for s in specs}.values())
+
+
+def _timeout(value: Any, where: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
+        raise SpecError(f"{where}: timeout must be a positive number of seconds, got {value!r}")
+    return float(value)
+
+
+def _with_file_domain(overrides: dict[str, Any]) -> dict[str, Any]:
+    """Demonstrations files given without a domain run on the domain they record, only."""
+    if overrides.get("domain") or overrides.get("experiments") or "demos" not in overrides:
+        return overrides
+    files = [d for d in _demo_sets(overrides["demos"], "--demos") if looks_like_file(d)]
+    if not files:
+        return overrides
+    recorded = {}
+    for f in files:
+        domain = read_demos(f).domain
+        if not domain:
+            raise SpecError(f"{f} does not record its domain (no afd-bench metadata); say "
+                            "which domain it belongs to with --domain")
+        recorded[f] = domain
+    if len(set(recorded.values())) > 1:
+        shown = ", ".join(f"{f} ({d})" for f, d in recorded.items())
+        raise SpecError(f"the demonstrations files record different domains: {shown}; "
+                        "run them one domain at a time (--domain)")
+    return {**overrides, "domain": next(iter(recorded.values()))}
+
+
+def _select_experiments(suite: Suite, overrides: Mapping[str, Any]) -> dict[str, dict]:
+    experiments = dict(suite.experiments)
+    names = overrides.get("experiments")
+    if names:
+        for n in names:
+            if n not in experiments:
+                raise SpecError(f"suite {suite.name!r} has no experiment {n!r}"
+                                f"{did_you_mean(n, experiments)} Experiments: "
+                                f"{', '.join(experiments)}.")
+        experiments = {n: experiments[n] for n in names}
+    domain = overrides.get("domain")
+    if domain:
+        resolve("domain", domain)  # an unknown name lists what exists
+        experiments = {n: e for n, e in experiments.items() if e["domain"] == domain}
+        if not experiments:
+            if not (overrides.get("selectors") and overrides.get("solvers")):
+                raise SpecError(f"suite {suite.name!r} has no experiment on domain {domain!r} "
+                                f"(its domains: {', '.join(suite.domains())}); give both "
+                                "selectors and solvers to run a grid on it")
+            experiments = {domain: {"domain": domain, "methods": [], "scale": {}}}
+    return experiments
+
+
+def _key(*parts: Any) -> str:
+    return json.dumps(parts, sort_keys=True, default=str)
+
+
+def _built(kind: str, name: str, params: dict[str, Any], where: str) -> Any:
+    try:
+        return build(kind, name, params)
+    except UnknownPluginError:
+        raise
+    except InputError as exc:
+        raise SpecError(f"{where}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise SpecError(f"{where}: bad parameters for {kind} {name!r}: {exc}") from None
+
+
+def check_specs(specs: Iterable[RunSpec]) -> None:
+    """Fail early, before any run starts, on anything that would fail every run of a spec.
+
+    Each distinct domain, selector and solver (with its parameters) is built once through
+    ``plugins.build``, as are ``Budget`` and ``EvalSettings``; each demonstrations file is
+    read once per domain, bound to it and filtered, and each named demo set is checked
+    against the domain's teachers.
+    """
+    built: dict[str, Any] = {}
+    demo_sets: set[str] = set()
+    for spec in specs:
+        where = f"{spec.experiment or spec.domain} / {spec.label or spec.method}"
+        parts = {}
+        for kind, name, params in (("domain", spec.domain, spec.domain_params),
+                                   ("selector", spec.selector, spec.selector_params),
+                                   ("solver", spec.solver, spec.solver_params)):
+            key = _key(kind, name, params)
+            if key not in built:
+                built[key] = _built(kind, name, params, where)
+            parts[kind] = built[key]
+        for cls, values, label in ((Budget, spec.budget, "budget"),
+                                   (EvalSettings, spec.evaluation, "evaluation")):
+            known = [f.name for f in fields(cls)]
+            for key in values:
+                if key not in known:
+                    raise SpecError(f"{where}: unknown {label} setting {key!r}"
+                                    f"{did_you_mean(key, known)} Allowed: {', '.join(known)}.")
+        needed = demos_needed(spec, parts["solver"])
+        dkey = _key(spec.domain, spec.domain_params, spec.demos, spec.keep, spec.drop_idle,
+                    needed)
+        if dkey in demo_sets:
+            continue
+        demo_sets.add(dkey)
+        env = parts["domain"]
+        if looks_like_file(spec.demos):
+            demos = read_demos(Path(spec.demos), env).filtered_for(env, spec.keep,
+                                                                   spec.drop_idle)
+            if len(demos) == 0:
+                raise SpecError(f"{where}: {spec.demos} has no samples left after its "
+                                "filters; keep = \"all\" keeps every episode")
+        elif spec.demos != "none" and (needed or env.teachers()):
+            check_demo_set(spec.demos, [t.name for t in env.teachers()], spec.domain)
