@@ -111,17 +111,23 @@ def test_installed_plugin_is_listed_with_its_distribution(plugin_python, tmp_pat
 def test_installed_plugin_runs_in_a_comparison(plugin_python, tmp_path):
     out_dir = tmp_path / "results"
     _run([str(plugin_python), "-m", "afd_bench", "compare", "--domain", "pong",
-          "--selectors", "variance", "--solvers", "mc", "--seeds", "1", "--scale", "quick",
-          "-o", str(out_dir)], tmp_path)
+          "--selectors", "variance,spread", "--solvers", "mc", "--seeds", "1", "--scale",
+          "quick", "--set", "budget.episodes=100", "-o", str(out_dir)], tmp_path)
     report = _run([str(plugin_python), "-m", "afd_bench", "report", str(out_dir),
                    "--format", "json"], tmp_path).stdout
-    runs = [r for r in _json_objects(report) if r.get("selector") == "variance"]
-    assert len(runs) == 1, report
-    run = runs[0]
-    assert run["status"] == "ok", run.get("error")
-    assert run["solver"] == "mc" and run["domain"] == "pong"
-    # Pong's five features all vary in the demonstrations: the control keeps them all.
-    assert run["n_selected"] == len(run["selected_features"]) == 5
+    runs = {r["selector"]: r for r in _json_objects(report)}
+    assert sorted(runs) == ["spread", "variance"], report
+    for run in runs.values():
+        assert run["status"] == "ok", run.get("error")
+        assert run["solver"] == "mc" and run["domain"] == "pong"
+        # Pong's five features all vary in the demonstrations: the controls keep them all.
+        assert run["n_selected"] == len(run["selected_features"]) == 5
+    # spread is written to scikit-learn's plain fit(X, y): no groups or episodes reach it
+    out = _run([str(plugin_python), "-m", "afd_bench", "describe", "selector", "spread",
+                "--json"], tmp_path).stdout
+    assert json.loads(out)["parameters"] == [
+        {"name": "min_values", "default": 2,
+         "doc": "the fewest distinct values a kept feature takes (an integer >= 1)."}]
 
 
 def test_plugin_authors_tests_pass_against_the_installed_plugin(plugin_python):

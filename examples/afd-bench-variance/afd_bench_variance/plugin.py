@@ -1,5 +1,7 @@
 """The ``variance`` selector: keep the features whose values vary in the demonstrations.
 
+(And ``spread``, a selector written to scikit-learn's plain ``fit(X, y)`` contract.)
+
 It never looks at the teacher's actions, which makes it a control for the real AfD
 selectors: if ``c45-greedy`` or ``cfs-voting`` beat ``variance``, the teacher's choices
 carried information that mere variability of the state did not.
@@ -24,6 +26,9 @@ from __future__ import annotations
 import numpy as np
 from afd_bench import hookimpl
 from afd_bench.selectors import DemoSelector
+from sklearn.base import BaseEstimator
+from sklearn.feature_selection import SelectorMixin
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 
 def normalised_entropy(X: np.ndarray) -> np.ndarray:
@@ -70,6 +75,37 @@ class VarianceSelector(DemoSelector):
         return mask
 
 
+class SpreadSelector(SelectorMixin, BaseEstimator):
+    """Keep the features that take at least ``min_values`` distinct values.
+
+    Written to scikit-learn's own selector contract -- ``fit(X, y)``, no afd_bench base
+    class -- to show that any scikit-learn selector can be registered as it is: afd_bench
+    passes ``groups`` and ``episodes`` only to a ``fit`` that declares them.
+
+    Args:
+        min_values: the fewest distinct values a kept feature takes (an integer >= 1).
+    """
+
+    name = "spread"
+
+    def __init__(self, min_values=2):
+        self.min_values = min_values
+
+    def fit(self, X, y):
+        X, y = validate_data(self, X, y)
+        if isinstance(self.min_values, bool) or not isinstance(self.min_values, int) or (
+                self.min_values < 1):
+            raise ValueError(f"min_values must be an integer >= 1, got {self.min_values!r}")
+        self.n_values_ = np.array([len(np.unique(X[:, j])) for j in range(X.shape[1])])
+        self.support_ = self.n_values_ >= self.min_values
+        return self
+
+    def _get_support_mask(self):
+        check_is_fitted(self, "support_")
+        return self.support_
+
+
 @hookimpl
 def afd_register_selectors(registry):
     registry.add(VarianceSelector)
+    registry.add(SpreadSelector)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from afd_bench.testing import check_selector
 
-from afd_bench_variance import VarianceSelector, normalised_entropy
+from afd_bench_variance import SpreadSelector, VarianceSelector, normalised_entropy
 
 
 def test_contract():
@@ -41,3 +41,12 @@ def test_keeps_the_most_variable_feature_when_none_pass():
 def test_bad_threshold_is_a_clear_error(bad):
     with pytest.raises(ValueError, match="threshold must be a number in"):
         VarianceSelector(threshold=bad).fit(np.array([[0], [1]]), np.array([0, 1]))
+
+
+def test_spread_keeps_features_with_enough_distinct_values():
+    X = np.array([[0, 1, 2], [0, 2, 2], [0, 3, 5], [0, 1, 5]])
+    y = np.array([0, 1, 0, 1])
+    assert SpreadSelector().fit(X, y).get_support().tolist() == [False, True, True]
+    assert SpreadSelector(min_values=3).fit(X, y).get_support().tolist() == [False, True, False]
+    with pytest.raises(ValueError, match="min_values must be an integer >= 1"):
+        SpreadSelector(min_values=0).fit(X, y)
