@@ -8,8 +8,7 @@ from typing import Any
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.plugins import get_domain, get_selector, get_solver, load_plugins
-
-__version__ = "0.1.0"
+from afd_bench.version import __version__
 
 #: the Python API (``afd_bench.api``), imported on first use: ``import afd_bench`` stays light
 _API = ("run_grid", "load_results")
@@ -17,7 +16,7 @@ _API = ("run_grid", "load_results")
 
 def __getattr__(name: str) -> Any:
     if name in _API:
-        from afd_bench import api
+        from afd_bench import api  # lazy: the whole stack; `import afd_bench` stays light
 
         return getattr(api, name)
     raise AttributeError(f"module 'afd_bench' has no attribute {name!r}")

@@ -21,6 +21,8 @@ from typing import Any
 
 from afd_bench.compare import CompareSummary, compare
 from afd_bench.grid import expand, settings_from_assignments
+from afd_bench.reports import write_html
+from afd_bench.reports.tables import runs_table
 from afd_bench.store import Store
 from afd_bench.suites import load_suite
 
@@ -89,8 +91,6 @@ def run_grid(suite: str | Path = "paper", *, scale: str = "quick",
         summary = compare(specs, store, jobs=jobs, dask=dask, progress=progress)
         results = [r for r in (store.get(s.run_id) for s in specs) if r is not None]
     if report:
-        from afd_bench.reports import write_html
-
         summary.report_path = write_html(results, out / "report.html", title=title)
     return summary
 
@@ -102,7 +102,5 @@ def load_results(folder: str | Path, status: str | None = None) -> Any:
     .RUN_FIELDS``); ``status`` keeps only the runs with that status (``ok``, ``failed`` or
     ``timeout``).
     """
-    from afd_bench.reports.tables import runs_table
-
     with Store(folder, create=False) as store:
         return runs_table(store.results(status))

@@ -37,10 +37,11 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from afd_bench import __version__
 from afd_bench.errors import AfdBenchError, InputError, PluginError, did_you_mean
-from afd_bench.plugins import DISABLE_ENV, KINDS, PluginLoadWarning, load_plugins
+from afd_bench.plugins import DISABLE_ENV, KINDS, PluginLoadWarning, build, load_plugins
 from afd_bench.progress import ProgressPrinter, score_text
+from afd_bench.store import Store
+from afd_bench.version import __version__
 
 DEFAULT_OUTPUT = "afd-results"
 FORMATS = ("html", "md", "csv", "json")
@@ -209,9 +210,7 @@ def main(argv: list[str] | None = None) -> int:
                               "report (see 'afd-bench --help')")
         return COMMANDS[args.command](args)
     except AfdBenchError as exc:
-        from afd_bench.compare import CompareInterrupted
-
-        if isinstance(exc, CompareInterrupted):
+        if exc.exit_code == 130:  # CompareInterrupted: the message is not an error
             print(f"afd-bench: {exc}", file=sys.stderr)
             return exc.exit_code
         return _fail(exc, exc.exit_code, debug)
@@ -278,8 +277,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 # -- demos ------------------------------------------------------------------------------------
 def cmd_demos(args: argparse.Namespace) -> int:
+    # lazy: start-up time (`afd-bench --version` should not load the stack)
     from afd_bench.experiment import best_teacher, recorded_demos
-    from afd_bench.plugins import build
 
     _plugins()
     out = Path(args.output)
@@ -329,11 +328,12 @@ def _parse_params(items: list[str]) -> dict[str, Any]:
 
 
 def cmd_select(args: argparse.Namespace) -> int:
+    # lazy: start-up time (`afd-bench --version` should not load the stack)
     import numpy as np
+    from sklearn.utils._param_validation import InvalidParameterError
 
     from afd_bench.demos import read_demos
     from afd_bench.experiment import describe_filters, fit_selector, jsonable, seed_selector
-    from afd_bench.plugins import build
 
     _plugins()
     params = _parse_params(args.param)
@@ -358,8 +358,6 @@ def cmd_select(args: argparse.Namespace) -> int:
     try:
         warned = fit_selector(selector, demos)
     except Exception as exc:
-        from sklearn.utils._param_validation import InvalidParameterError
-
         kind = InputError if isinstance(exc, InvalidParameterError) else PluginError
         raise kind(f"selector {args.selector!r} failed: {type(exc).__name__}: {exc}") from exc
     seconds = time.perf_counter() - t0
@@ -387,6 +385,7 @@ def cmd_select(args: argparse.Namespace) -> int:
 
 # -- compare ----------------------------------------------------------------------------------
 def cmd_compare(args: argparse.Namespace) -> int:
+    # lazy: start-up time (`afd-bench --version` should not load the stack)
     from afd_bench.api import run_grid
 
     _plugins()
@@ -415,6 +414,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 # -- describe ---------------------------------------------------------------------------------
 def cmd_describe(args: argparse.Namespace) -> int:
+    # lazy: start-up time (`afd-bench --version` should not load the stack)
     from afd_bench.describe import describe, format_description
 
     _plugins()
@@ -428,7 +428,8 @@ def cmd_describe(args: argparse.Namespace) -> int:
 
 # -- report -----------------------------------------------------------------------------------
 def cmd_report(args: argparse.Namespace) -> int:
-    from afd_bench.store import Store
+    # lazy: start-up time (`afd-bench --version` should not load the stack)
+    import afd_bench.reports as reports
 
     _plugins()
     folder = Path(args.dir)
@@ -442,8 +443,6 @@ def cmd_report(args: argparse.Namespace) -> int:
     with Store(folder, create=False) as store:
         results = store.results()
         title = store.meta().get("last_compare", {}).get("title", f"afd-bench: {folder}")
-    import afd_bench.reports as reports
-
     if fmt == "html":
         path = Path(args.output) if args.output else folder / "report.html"
         reports.write_html(results, path, title=title)

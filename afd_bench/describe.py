@@ -16,6 +16,7 @@ from typing import Any
 from afd_bench.errors import InputError, UnknownPluginError
 from afd_bench.plugins import KINDS, build, load_plugins, parameters, plugin_entry, resolve
 from afd_bench.records import jsonable
+from afd_bench.suites import load_suite
 
 _SECTION = re.compile(r"^\s*(Args|Arguments|Parameters|Attributes|Returns|Raises|Yields|"
                       r"Examples?|Notes?):\s*$")
@@ -105,8 +106,6 @@ def _domain(name: str) -> dict[str, Any]:
 
 
 def _suite(name: str) -> dict[str, Any]:
-    from afd_bench.suites import load_suite
-
     suite = load_suite(name)
     return {"scales": suite.scales(), "experiments": [
         {"name": n, "title": e.get("title", ""), "domain": e["domain"],

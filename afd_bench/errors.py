@@ -1,9 +1,15 @@
-"""One error hierarchy: the CLI turns any ``AfdBenchError`` into one line and an exit code."""
+"""One error hierarchy, and every warning: the CLI turns any ``AfdBenchError`` into one line.
+
+``InputError`` (bad input: exit code 2) is also a ``ValueError``, as scikit-learn's and
+Gymnasium's callers expect of a bad parameter.
+"""
 
 from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
+
+import pluggy
 
 
 class AfdBenchError(Exception):
@@ -12,7 +18,7 @@ class AfdBenchError(Exception):
     exit_code = 1
 
 
-class InputError(AfdBenchError):
+class InputError(AfdBenchError, ValueError):
     """The user gave something we cannot use (a file, a name, a parameter): exit code 2."""
 
     exit_code = 2
@@ -38,6 +44,22 @@ class DuplicatePluginError(AfdBenchError):
 
 class PluginError(AfdBenchError):
     """A plugin raised while it was being constructed or used."""
+
+
+class PluginHookError(PluginError, pluggy.PluginValidationError):
+    """A plugin implements a hook that does not exist (usually a misspelled hook name)."""
+
+
+class PluginLoadWarning(UserWarning):
+    """A plugin could not be loaded or failed while registering; the rest still works."""
+
+
+class StoreError(AfdBenchError):
+    """The results database cannot be used (another schema version, not a database, ...)."""
+
+
+class WorkersDied(AfdBenchError):
+    """A worker process died (killed, out of memory, could not start): the pool is gone."""
 
 
 class DemonstrationsError(InputError):

@@ -15,15 +15,21 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import multiprocessing
 import os
+import queue
 import signal
+import threading
+import time
 import traceback
 import uuid
 import warnings
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from afd_bench.errors import AfdBenchError, InputError
+from afd_bench.errors import AfdBenchError, InputError, WorkersDied
 from afd_bench.experiment import run
 from afd_bench.plugins import DISABLE_ENV, PluginLoadWarning, extra_plugins, load_plugins
 from afd_bench.provenance import provenance
@@ -31,10 +37,6 @@ from afd_bench.records import RunResult, RunSpec
 from afd_bench.store import now
 
 Progress = Callable[[dict[str, Any]], None]
-
-
-class WorkersDied(AfdBenchError):
-    """A worker process died (killed, out of memory, could not start): the pool is gone."""
 
 
 # -- executors --------------------------------------------------------------------------------
@@ -50,8 +52,6 @@ class _Runs:
     """
 
     def __init__(self, emit: Progress | None, body: Callable[..., Iterator[Any]], *args: Any):
-        import time
-
         self.emit: Progress = emit or (lambda event: None)
         self.clock = time.monotonic
         self.begun = self.last_tick = self.clock()
@@ -171,8 +171,6 @@ def _crashed(spec: RunSpec, exc: BaseException) -> RunResult:
 @contextlib.contextmanager
 def _sigint_ignored() -> Iterator[None]:
     """Ignore SIGINT in this block (main thread only), so processes started in it do too."""
-    import threading
-
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -189,10 +187,6 @@ def run_processes(todo: list[RunSpec], jobs: int, emit: Progress | None = None) 
 
 def _processes(runs: _Runs, todo: list[RunSpec], jobs: int
                ) -> Iterator[tuple[RunResult, str, str]]:
-    import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
-
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
                                initializer=_init_worker,
                                initargs=(_extra_names(), os.environ.get(DISABLE_ENV)))
@@ -262,10 +256,8 @@ def _dask_running(client: Any, pending: list[Any], by_key: dict[Any, RunSpec]
 
 def _dask_runs(runs: _Runs, todo: list[RunSpec], dask: Any
                ) -> Iterator[tuple[RunResult, str, str]]:
-    import queue
-
     try:
-        from distributed import Client
+        from distributed import Client  # lazy: optional dependency (the dask extra)
     except ImportError:
         raise InputError("the Dask executor needs the 'distributed' package: "
                          "pip install 'afd-bench[dask]'") from None

@@ -27,7 +27,8 @@ from afd_bench.evaluation import evaluate
 from afd_bench.plugins import build
 from afd_bench.provenance import looks_like_file, provenance
 from afd_bench.records import RunResult, RunSpec, jsonable
-from afd_bench.solvers.base import Budget, EvalSettings, LearnResult, Task, child_seed
+from afd_bench.seeding import child_seed, integer_seeds
+from afd_bench.solvers.base import Budget, EvalSettings, LearnResult, Task
 
 STREAM_DEMOS, STREAM_SELECTOR, STREAM_SOLVER, STREAM_EVAL, STREAM_FINAL = range(5)
 
@@ -148,11 +149,6 @@ def describe_filters(demos: Demonstrations) -> str:
                      for c in demos.filter_counts())
 
 
-def _seeds(ss: np.random.SeedSequence, stream: int, n: int) -> tuple[int, ...]:
-    rng = np.random.default_rng(child_seed(ss, stream))
-    return tuple(int(s) for s in rng.integers(0, 2**31 - 1, size=n))
-
-
 def seed_selector(selector: Any, ss: np.random.SeedSequence) -> Any:
     """Give ``selector`` a ``random_state`` drawn from the run's seed, unless one was set.
 
@@ -204,11 +200,12 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
     task = Task(domain_factory=factory, features=features,
                 feature_names=tuple(names if features is None else [names[i] for i in features]),
                 demos=demos, budget=budget, evaluation=ev,
-                seed=child_seed(ss, STREAM_SOLVER), eval_seeds=_seeds(ss, STREAM_EVAL, ev.episodes),
+                seed=child_seed(ss, STREAM_SOLVER),
+                eval_seeds=integer_seeds(ss, STREAM_EVAL, ev.episodes),
                 teachers=tuple(_teachers_of(env, demos)), progress=progress,
                 max_table_entries=spec.max_table_entries, deadline=deadline)
     learned: LearnResult = solver.learn(task)
-    final = evaluate(env, learned.policy, _seeds(ss, STREAM_FINAL, ev.final_episodes))
+    final = evaluate(env, learned.policy, integer_seeds(ss, STREAM_FINAL, ev.final_episodes))
     policy_score = jsonable(env.score_policy(learned.policy)) or {}
     selected = list(task.feature_names) if solver.uses_features else names
     key = set(getattr(env, "key_features", ()) or ())

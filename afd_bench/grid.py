@@ -26,6 +26,7 @@ from afd_bench.provenance import looks_like_file
 from afd_bench.records import RunSpec
 from afd_bench.solvers.base import Budget, EvalSettings
 from afd_bench.suites import SETTINGS, TABLES, Suite, check_keys
+from afd_bench.validation import is_integer, is_number
 
 #: what ``expand``'s overrides may hold: filters, the settings, and plugin parameters
 #: (``selector_params``/``solver_params`` apply to every plugin of the grid that takes them)
@@ -100,8 +101,7 @@ def _seeds(value: Any, where: str) -> list[int]:
         if value < 1:
             raise SpecError(f"{where}: seeds must be at least 1, got {value}")
         return list(range(value))
-    if (isinstance(value, list) and value
-            and all(isinstance(s, int) and not isinstance(s, bool) for s in value)):
+    if isinstance(value, list) and value and all(is_integer(s) for s in value):
         return list(dict.fromkeys(value))
     raise SpecError(f"{where}: seeds must be a count or a list of integers, got {value!r}")
 
@@ -262,7 +262,7 @@ def expand(suite: Suite, scale: str = "quick",
 def _timeout(value: Any, where: str) -> float | None:
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
+    if not is_number(value) or value <= 0:
         raise SpecError(f"{where}: timeout must be a positive number of seconds, got {value!r}")
     return float(value)
 

@@ -22,8 +22,15 @@ from typing import Any
 import pluggy
 
 from afd_bench import hookspecs
-from afd_bench.errors import DuplicatePluginError, InputError, PluginError, did_you_mean
+from afd_bench.errors import (
+    DuplicatePluginError,
+    InputError,
+    PluginHookError,
+    PluginLoadWarning,
+    did_you_mean,
+)
 from afd_bench.registry import Entry, Origin, Registry
+from afd_bench.version import __version__
 
 ENTRY_POINT_GROUP = "afd_bench"
 DISABLE_ENV = "AFD_BENCH_DISABLE_PLUGINS"
@@ -51,10 +58,6 @@ DEFAULT_PLUGINS = (
 KINDS = ("domain", "selector", "solver", "suite")
 
 
-class PluginLoadWarning(UserWarning):
-    """A plugin could not be loaded or failed while registering; the rest still works."""
-
-
 @dataclass
 class Plugins:
     """Everything the plugin manager registered, by kind."""
@@ -78,8 +81,6 @@ def _distribution_of(module_name: str, cache: dict[str, Any]) -> tuple[str, str]
     """Guess the distribution providing a plugin module (``cache`` spans one ``collect``)."""
     top = module_name.split(".")[0]
     if top == "afd_bench":  # the running code's own version, even beside an older install
-        from afd_bench import __version__
-
         return "afd-bench", __version__
     if "map" not in cache:  # slow (reads every installed distribution): once per collect
         cache["map"] = md.packages_distributions()
@@ -117,10 +118,6 @@ def make_plugin_manager(load_entry_points: bool | None = None) -> pluggy.PluginM
         _load_entry_points(pm)
     check_pending(pm)
     return pm
-
-
-class PluginHookError(PluginError, pluggy.PluginValidationError):
-    """A plugin implements a hook that does not exist (usually a misspelled hook name)."""
 
 
 def entry_points_disabled() -> bool:

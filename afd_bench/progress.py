@@ -24,6 +24,10 @@ import time
 from collections.abc import Callable
 from typing import Any, TextIO
 
+from rich.console import Console
+from rich.live import Live
+from rich.text import Text
+
 from afd_bench.compare import describe
 
 __all__ = ["ProgressPrinter"]
@@ -178,9 +182,6 @@ class ProgressPrinter:
             self._drawn = self.clock()
 
     def _start_live(self) -> None:
-        from rich.console import Console
-        from rich.live import Live
-
         console = Console(file=self.stream, force_terminal=True, markup=False, emoji=False,
                           highlight=False)
         self._live = Live(_StatusLine(self), console=console, transient=True,
@@ -213,8 +214,6 @@ class _StatusLine:
         self.printer = printer
 
     def __rich__(self) -> Any:
-        from rich.text import Text
-
         return Text(self.printer.status(), no_wrap=True, overflow="ellipsis")
 
 

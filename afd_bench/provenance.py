@@ -14,14 +14,17 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.metadata as md
 import json
 import os
+import subprocess
 from pathlib import Path
 from typing import Any
 
 from afd_bench.demos import default_keep
 from afd_bench.plugins import plugin_entry, resolve, resolved_params
 from afd_bench.records import RunSpec
+from afd_bench.version import __version__
 
 FILE_SUFFIXES = (".csv", ".parquet")
 
@@ -91,8 +94,6 @@ class Identities:
                                  "drop_idle": True if spec.drop_idle is None else spec.drop_idle}
         if looks_like_file(spec.demos):
             demos["sha256"] = file_digest(spec.demos)
-        from afd_bench import __version__
-
         spec_json = json.loads(spec.canonical())
         return {"spec": spec_json, "plugins": plugins, "demos": demos,
                 "afd_bench": __version__}
@@ -114,8 +115,6 @@ def identity(spec: RunSpec) -> str:
 @functools.lru_cache(maxsize=1)
 def library_versions() -> dict[str, str]:
     """Versions of afd_bench and the libraries its numbers rest on."""
-    import importlib.metadata as md
-
     out = {}
     for lib in ("afd-bench", "numpy", "scipy", "pandas", "scikit-learn", "mlxtend",
                 "gymnasium", "pluggy"):
@@ -123,8 +122,6 @@ def library_versions() -> dict[str, str]:
             out[lib] = md.version(lib)
         except md.PackageNotFoundError:
             out[lib] = "not installed"
-    from afd_bench import __version__
-
     out["afd_bench"] = __version__
     return out
 
@@ -132,8 +129,6 @@ def library_versions() -> dict[str, str]:
 @functools.lru_cache(maxsize=1)
 def git_commit() -> str | None:
     """The git commit of the running afd_bench, when it runs from a checkout."""
-    import subprocess
-
     here = Path(__file__).resolve().parent
     try:
         out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,

@@ -8,6 +8,7 @@ into ``afd-bench list --json`` and every result's provenance.
 from __future__ import annotations
 
 import os
+import tomllib
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,8 +53,6 @@ class Entry:
 
 def _suite_summary(obj: Any) -> str:
     """The ``description`` (else ``name``) of a suite given as a TOML path or TOML text."""
-    import tomllib
-
     try:
         if isinstance(obj, str) and "\n" in obj:
             text = obj

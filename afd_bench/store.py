@@ -30,8 +30,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from afd_bench.errors import AfdBenchError, InputError
+from afd_bench.errors import InputError, StoreError
 from afd_bench.records import RunResult, RunSpec, jsonable
+from afd_bench.version import __version__
 
 SCHEMA_VERSION = 2
 FILENAME = "results.sqlite"
@@ -85,10 +86,6 @@ CREATE INDEX runs_status ON runs (status);
 _COLUMNS = ("run_id, experiment, label, domain, demos, selector, solver, seed, scale, status, "
             "error, spec, metrics, selected_features, selector_trace, curve, info, provenance, "
             "started_at, finished_at, identity")
-
-
-class StoreError(AfdBenchError):
-    """The results database cannot be used (another schema version, not a database, ...)."""
 
 
 def now() -> str:
@@ -150,8 +147,6 @@ class Store:
             conn.execute("PRAGMA journal_mode=WAL")
             conn.execute("PRAGMA synchronous=NORMAL")
             if "afd_bench_schema" not in tables:
-                from afd_bench import __version__
-
                 with self._transaction():
                     for statement in _SCHEMA.split(";"):
                         if statement.strip():

@@ -15,8 +15,8 @@ import warnings
 from sklearn.model_selection import GroupKFold
 from sklearn.tree import DecisionTreeClassifier
 
-from afd_bench.c45_tree import C45Classifier
 from afd_bench.experiment import RunSpec, _make_factory, resolve_demos
+from afd_bench.trees import C45Classifier
 
 MODELS = {
     "cart": lambda: DecisionTreeClassifier(criterion="entropy", random_state=0),

@@ -30,7 +30,7 @@ import numpy as np
 from sklearn.model_selection import StratifiedKFold, cross_val_score
 from sklearn.tree import DecisionTreeClassifier
 
-from afd_bench.c45_tree import C45Classifier
+from afd_bench.trees import C45Classifier
 
 KEY = (137, 138, 154, 120, 155)  # the "cells" the rule looks at
 DEBIAN_WEKA_JAR = "/usr/share/java/weka.jar"

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 import warnings
 
 import numpy as np
@@ -11,9 +10,9 @@ import pytest
 from sklearn.tree import DecisionTreeClassifier
 
 from afd_bench.errors import SelectionWarning
-from afd_bench.selectors import entropy_trees as et
 from afd_bench.selectors.base import DemoSelector
 from afd_bench.selectors.c45_greedy import C45Greedy
+from afd_bench.trees import entropy as et
 
 
 def two_feature_data(n=1600, p=10, relevant=(2, 7), noise=0.1, seed=0):
@@ -289,20 +288,10 @@ def test_prefilter():
     assert np.array_equal(by_name.get_support(), plain.get_support())
 
 
-def test_c45_tree_option(monkeypatch):
+def test_c45_tree_option():
     X, y, teachers, episodes = two_feature_data(n=600, p=4, relevant=(2, 3))
-    try:
-        import afd_bench.c45_tree  # noqa: F401
-    except ImportError:
-        sel = C45Greedy(tree="c45")
-        with pytest.raises(ImportError, match="tree='c45' needs afd_bench.c45_tree"):
-            sel.fit(X, y, episodes=episodes)
-    else:
-        sel = C45Greedy(tree="c45", cv=3).fit(X, y, episodes=episodes)
-        assert {2} <= set(np.flatnonzero(sel.get_support()))
-    monkeypatch.setitem(sys.modules, "afd_bench.c45_tree", None)
-    with pytest.raises(ImportError, match="use tree='cart'"):
-        C45Greedy(tree="c45").fit(X, y, episodes=episodes)
+    sel = C45Greedy(tree="c45", cv=3).fit(X, y, episodes=episodes)
+    assert {2} <= set(np.flatnonzero(sel.get_support()))
 
 
 @pytest.mark.parametrize("params, match", [

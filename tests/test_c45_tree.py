@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from afd_bench.c45_tree import C45Classifier, add_errors, split_scores
+from afd_bench.trees import C45Classifier, add_errors, split_scores
 
 # Quinlan's play-tennis data (C4.5, ch. 1), nominal codes in the order of VALUES
 VALUES = {"outlook": ("sunny", "overcast", "rain"), "temperature": ("hot", "mild", "cool"),

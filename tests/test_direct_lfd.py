@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pytest
 from sklearn.tree import DecisionTreeClassifier
@@ -80,9 +78,6 @@ def test_needs_demonstrations():
         DirectLfD().learn(task)
 
 
-def test_bad_tree_and_missing_c45(monkeypatch):
+def test_bad_tree():
     with pytest.raises(AfdBenchError, match="tree must be"):
         DirectLfD(tree="id3").learn(corridor_task(features=None))
-    monkeypatch.setitem(sys.modules, "afd_bench.c45_tree", None)
-    with pytest.raises(AfdBenchError, match="c45_tree"):
-        DirectLfD(tree="c45").learn(corridor_task(features=None))

@@ -10,7 +10,6 @@ import pytest
 
 from afd_bench.demos import record_demos
 from afd_bench.domains import frogger as F
-from afd_bench.domains import frogger_teachers as FT
 from afd_bench.domains.frogger import (
     CAR_L,
     CAR_R,
@@ -24,6 +23,7 @@ from afd_bench.domains.frogger import (
     WATER,
     Frogger,
 )
+from afd_bench.domains.frogger import teachers as FT
 from afd_bench.evaluation import evaluate
 from afd_bench.solvers.base import Policy
 from afd_bench.solvers.teacher import TeacherPolicy

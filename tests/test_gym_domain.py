@@ -18,13 +18,13 @@ def test_taxi_is_factored_by_decode():
 
 
 def test_tuple_and_discrete_spaces():
-    assert GymDomain("Blackjack-v1").cardinalities == (32, 11, 2)
-    d = GymDomain("FrozenLake-v1", feature_names=["cell"])
+    assert GymDomain(env_id="Blackjack-v1").cardinalities == (32, 11, 2)
+    d = GymDomain(env_id="FrozenLake-v1", feature_names=["cell"])
     assert d.feature_names == ("cell",) and d.max_steps == 100
 
 
 def test_exploring_start_reaches_real_states_deterministically():
-    d = GymDomain("FrozenLake-v1", make_kwargs={"is_slippery": False})
+    d = GymDomain(env_id="FrozenLake-v1", make_kwargs={"is_slippery": False})
     starts = {int(d.reset(seed=s, options={"exploring_start": True})[0][0]) for s in range(40)}
     assert len(starts) > 2 and 0 in starts
     holes = {5, 7, 11, 12, 15}  # terminal cells are never a start
@@ -35,9 +35,9 @@ def test_exploring_start_reaches_real_states_deterministically():
 
 def test_unsupported_env_is_a_clear_error():
     with pytest.raises(InputError, match="observation space"):
-        GymDomain("CartPole-v1")
+        GymDomain(env_id="CartPole-v1")
     with pytest.raises(InputError, match="cannot make"):
-        GymDomain("NoSuchEnv-v0")
+        GymDomain(env_id="NoSuchEnv-v0")
 
 
 def test_mc_solves_deterministic_frozen_lake():

@@ -5,11 +5,7 @@ import pytest
 from selection_problems import two_feature_problem
 
 from afd_bench.errors import InputError
-from afd_bench.selectors.information import (
-    column_entropies,
-    mutual_information,
-    symmetric_uncertainty,
-)
+from afd_bench.selectors.information import column_entropies, mutual_information
 from afd_bench.selectors.mrmr import MRMRSelector
 from afd_bench.selectors.mutual_info import MutualInfoSelector
 from afd_bench.selectors.scoring import resolve_lookahead, smallest_prefix
@@ -26,7 +22,6 @@ def test_entropy_and_mi_by_hand():
     assert np.allclose(column_entropies(X), [1.0, 1.0])
     # x0 determines y: I = H(y) = 1 bit; x1 is independent of y: I = 0.
     assert np.allclose(mutual_information(X, y), [1.0, 0.0])
-    assert np.allclose(symmetric_uncertainty(X, y), [1.0, 0.0])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -126,7 +126,7 @@ class Chain(Domain):
     idle_action = None
     default_demo_episodes = 3
 
-    def __init__(self, gamma: float = 0.7, max_steps: int = 30):
+    def __init__(self, *, gamma: float = 0.7, max_steps: int = 30):
         gamma, max_steps = float(gamma), int(max_steps)
         if not 0.0 < gamma < 1.0:
             raise ValueError(f"gamma must lie strictly between 0 and 1, got {gamma!r}")
@@ -146,15 +146,6 @@ class Chain(Domain):
     def observation(position: int, lap: int = 0) -> np.ndarray:
         """The observation ``(F1, F2, F3)`` of ``position`` (0..4 for s0..s4) on lap ``lap``."""
         return np.array((ROW[position], COLUMN[position], lap % 2), dtype=np.int64)
-
-    @staticmethod
-    def position(obs: np.ndarray) -> int:
-        """The position (0..4) an observation shows."""
-        row, col = int(obs[0]), int(obs[1])
-        for s in range(len(STATE_NAMES)):
-            if ROW[s] == row and COLUMN[s] == col:
-                return s
-        raise ValueError(f"no state has F1={row}, F2={col}")
 
     def states(self) -> list[np.ndarray]:
         """Every valid observation: five positions x two lap parities."""

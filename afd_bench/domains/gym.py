@@ -39,7 +39,7 @@ class GymDomain(Domain):
 
     name = "gym"
 
-    def __init__(self, env_id: str = "FrozenLake-v1", make_kwargs: dict[str, Any] | None = None,
+    def __init__(self, *, env_id: str = "FrozenLake-v1", make_kwargs: dict[str, Any] | None = None,
                  factor: bool = True, exploring_steps: int = 20, gamma: float = 1.0,
                  max_steps: int | None = None, feature_names: list[str] | None = None):
         self.env_id = env_id

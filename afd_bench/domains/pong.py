@@ -114,7 +114,7 @@ class Pong(Domain):
     #: chance of a random key press of the player whose games give the other exploring starts
     tracker_epsilon = 0.25
 
-    def __init__(self, random_serve: bool = False):
+    def __init__(self, *, random_serve: bool = False):
         self.random_serve = bool(random_serve)
         self._init_spaces()
         self._py = self._oy = CENTRE

@@ -23,9 +23,9 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
+import afd_bench.reports.tables as tables
 from afd_bench.errors import InputError
-from afd_bench.reports import tables
-from afd_bench.reports.html import render_html, write_html
+from afd_bench.reports.html import MARKOV_EXPLANATION, SYNTHETIC_NOTE, render_html, write_html
 
 __all__ = ["FORMATS", "render", "write_html", "render_markdown", "render_csv", "render_json"]
 
@@ -72,8 +72,6 @@ def _md_table(df: Any) -> str:
 
 def render_markdown(results: Sequence[Any], title: str = "afd_bench report") -> str:
     """The report's tables as Markdown, one section per (domain, demo set)."""
-    from afd_bench.reports.html import MARKOV_EXPLANATION, SYNTHETIC_NOTE
-
     results = list(results)
     statuses = [r.status for r in results]
     out = [f"# {md_escape(title)}\n",

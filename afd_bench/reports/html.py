@@ -21,7 +21,8 @@ import numpy as np
 from jinja2 import Environment, PackageLoader
 from markupsafe import Markup
 
-from afd_bench.reports import plots, tables
+import afd_bench.reports.plots as plots
+import afd_bench.reports.tables as tables
 
 __all__ = ["SYNTHETIC_NOTE", "MARKOV_EXPLANATION", "build_context", "render_html",
            "write_html"]

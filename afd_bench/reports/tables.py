@@ -1,6 +1,7 @@
 """Report tables as pandas DataFrames, built from a list of ``RunResult``.
 
-- :func:`runs_table` — one row per run with the fields of ``afd-bench report --format json``;
+- :func:`runs_table` — one row per run with the fields of ``afd-bench report --format json``
+  (from :mod:`afd_bench.reports.records`, re-exported here);
 - :func:`groups` — runs split by (domain, demo set); runs with demo set ``none`` (methods that
   need no demonstrations) join every demo set of their domain;
 - :func:`comparison_table` — per (domain, demo set): teachers, RL alone, direct LfD and AfD
@@ -29,8 +30,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from afd_bench.reports import stats
+import afd_bench.reports.stats as stats
+from afd_bench.plugins import load_plugins
 from afd_bench.reports.paper import markov_claim, paper_figure
+from afd_bench.reports.records import (
+    RUN_FIELDS,
+    first_line,
+    row_kind,
+    run_label,
+    run_record,
+    runs_table,
+)
 
 __all__ = [
     "RUN_FIELDS",
@@ -52,97 +62,9 @@ __all__ = [
     "first_line",
 ]
 
-#: Fields of one run in the JSON and CSV outputs, in order.
-RUN_FIELDS = (
-    "run_id", "experiment", "label", "domain", "demos", "selector", "solver", "seed", "scale",
-    "status", "error", "metric", "final_mean", "episodes", "episodes_to_converge",
-    "episodes_to_max", "steps", "steps_to_converge", "policy_size", "selected_features",
-    "n_selected", "selection_seconds", "solver_seconds", "wall_seconds", "n_demo_samples",
-    "n_demo_episodes", "demo_keep", "demo_drop_idle", "n_demo_samples_recorded",
-    "n_demo_episodes_recorded",
-)
-
 KIND_ORDER = {"teacher": 0, "rl": 1, "lfd": 2, "afd": 3}
 NON_RL_SOLVERS = ("teacher", "direct-lfd")
 MARKOV_DOMAIN = "chain"
-
-
-def row_kind(spec: Any) -> str:
-    """The comparison-table row kind of a run: ``teacher``, ``rl``, ``lfd`` or ``afd``."""
-    if spec.solver == "teacher":
-        return "teacher"
-    if spec.selector == "all":
-        return "lfd" if spec.solver == "direct-lfd" else "rl"
-    return "afd"
-
-
-def run_label(spec: Any) -> str:
-    """The row label: the spec's ``label`` if it has one, else derived from selector/solver."""
-    label = getattr(spec, "label", "") or ""
-    if label:
-        return str(label)
-    kind = row_kind(spec)
-    if kind == "teacher":
-        return "Teacher"
-    if kind == "lfd":
-        return "Direct LfD"
-    if kind == "rl":
-        return f"RL alone ({spec.solver})"
-    return f"AfD {spec.selector} + {spec.solver}"
-
-
-def first_line(text: Any) -> str:
-    """The first non-empty line of an error text (no traceback)."""
-    for line in str(text or "").splitlines():
-        if line.strip():
-            return line.strip()
-    return ""
-
-
-def _num(v: Any) -> Any:
-    """A JSON-safe number: NaN/inf become None, numpy scalars plain Python."""
-    if v is None:
-        return None
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
-def run_record(result: Any) -> dict[str, Any]:
-    """One run as a flat dict with the fields of :data:`RUN_FIELDS`."""
-    spec, m = result.spec, result.metrics or {}
-    rec: dict[str, Any] = {
-        "run_id": result.run_id,
-        "experiment": str(getattr(spec, "experiment", "") or ""),
-        "label": run_label(spec),
-        "domain": spec.domain,
-        "demos": spec.demos,
-        "selector": spec.selector,
-        "solver": spec.solver,
-        "seed": int(spec.seed),
-        "scale": spec.scale,
-        "status": result.status,
-        "error": result.error,
-        "selected_features": list(result.selected_features or []),
-    }
-    filters = m.get("demo_filters") or {}
-    steps = filters.get("steps") or [{}]
-    rec.update(demo_keep=filters.get("keep"), demo_drop_idle=filters.get("drop_idle"),
-               n_demo_samples_recorded=steps[0].get("samples"),
-               n_demo_episodes_recorded=steps[0].get("episodes"))
-    for key in RUN_FIELDS:
-        if key not in rec:
-            rec[key] = _num(m.get(key))
-    if rec["n_selected"] is None and result.status == "ok":
-        rec["n_selected"] = len(rec["selected_features"])
-    return {k: rec[k] for k in RUN_FIELDS}
-
-
-def runs_table(results: Iterable[Any]) -> pd.DataFrame:
-    """One row per run (columns :data:`RUN_FIELDS`), in the given order."""
-    return pd.DataFrame([run_record(r) for r in results], columns=list(RUN_FIELDS))
 
 
 def groups(results: Iterable[Any]) -> dict[tuple[str, str], list[Any]]:
@@ -172,8 +94,6 @@ def _demo_order(demos: str) -> tuple[int, str]:
 def _domain_attr(domain: str, name: str) -> Any:
     """A class attribute of the registered domain, best effort (None if unavailable)."""
     try:
-        from afd_bench.plugins import load_plugins
-
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             reg = load_plugins().domains

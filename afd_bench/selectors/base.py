@@ -16,6 +16,10 @@ from sklearn.base import BaseEstimator
 from sklearn.feature_selection import SelectorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from afd_bench.validation import is_integer, rank_codes
+
+__all__ = ["DemoSelector", "cv_groups", "is_integer"]
+
 
 class DemoSelector(SelectorMixin, BaseEstimator):
     """Base class: validates input, stores ``support_`` and ``n_features_in_``."""
@@ -59,11 +63,6 @@ class DemoSelector(SelectorMixin, BaseEstimator):
         return tags
 
 
-def is_integer(value: Any) -> bool:
-    """Whether ``value`` is an int or a numpy integer (``True`` and ``False`` are not)."""
-    return isinstance(value, int | np.integer) and not isinstance(value, bool)
-
-
 def _as_codes(X: np.ndarray) -> np.ndarray:
     """Integer codes of discrete features: integers pass, other values are factorised per column.
 
@@ -72,11 +71,7 @@ def _as_codes(X: np.ndarray) -> np.ndarray:
     """
     if np.issubdtype(X.dtype, np.integer):
         return X.astype(np.int64, copy=False)
-    X = np.asarray(X, dtype=np.float64)
-    out = np.empty(X.shape, dtype=np.int64)
-    for j in range(X.shape[1]):
-        out[:, j] = np.unique(X[:, j], return_inverse=True)[1]
-    return out
+    return rank_codes(np.asarray(X, dtype=np.float64))
 
 
 def cv_groups(n: int, groups: np.ndarray | None, episodes: np.ndarray | None) -> np.ndarray:

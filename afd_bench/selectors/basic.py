@@ -14,6 +14,7 @@ import numpy as np
 from afd_bench.errors import InputError, did_you_mean
 from afd_bench.hookspecs import hookimpl
 from afd_bench.selectors.base import DemoSelector
+from afd_bench.validation import is_integer
 
 
 class AllFeatures(DemoSelector):
@@ -47,7 +48,7 @@ class NamedFeatures(DemoSelector):
         index = {n: j for j, n in enumerate(known)}
         mask = np.zeros(X.shape[1], dtype=bool)
         for n in wanted:
-            if isinstance(n, int | np.integer) and not isinstance(n, bool):
+            if is_integer(n):
                 if not 0 <= n < X.shape[1]:
                     raise InputError(f"selector 'features': column {n} is out of range for "
                                      f"{X.shape[1]} features")

@@ -6,11 +6,11 @@ the best drop costs more than ``tol_step`` of the *relative accuracy* of the cur
 more than ``tol_total`` of that of the full set.
 
 The tree (``tree="cart"``, the default) is the entropy tree of
-:mod:`afd_bench.selectors.entropy_trees`: binary splits chosen by information gain, like
+:mod:`afd_bench.trees.entropy`: binary splits chosen by information gain, like
 scikit-learn's ``DecisionTreeClassifier(criterion="entropy")`` -- CART, not Quinlan's C4.5 --
 with ties broken by column order and pre-pruning by a significance test (``split_alpha``).
 
-``tree="c45"`` uses ``afd_bench.c45_tree.C45Classifier`` through fit/predict instead (every
+``tree="c45"`` uses ``afd_bench.trees.C45Classifier`` through fit/predict instead (every
 candidate is evaluated; ``fast`` does not apply).
 
 **Relative accuracy.**  Accuracy is pooled over the folds (correct / all test predictions).
@@ -23,7 +23,7 @@ index); it is made unless one of its costs exceeds its tolerance.  If ``gain(ful
 trees learn nothing and every feature is kept, with a ``SelectionWarning``: without a gain
 there is no relative accuracy to judge a drop by.  The last feature is never dropped.
 
-**Fast path** (``fast=True``, tree ``"cart"``; see :mod:`afd_bench.selectors.entropy_trees`).
+**Fast path** (``fast=True``, tree ``"cart"``; see :mod:`afd_bench.trees.entropy`).
 ``fast=False`` grows every fold tree of every candidate from scratch.  The fast path computes,
 in every round, the *same integers* -- the correct test predictions per fold of the current
 set and of each candidate's drop -- so the costs, choices, trace (but ``evaluations`` and
@@ -62,14 +62,17 @@ from sklearn.model_selection import GroupKFold
 
 from afd_bench.errors import SelectionWarning
 from afd_bench.hookspecs import hookimpl
-from afd_bench.selectors.base import DemoSelector, cv_groups, is_integer
-from afd_bench.selectors.entropy_trees import (
+from afd_bench.plugins import build
+from afd_bench.selectors.base import DemoSelector, cv_groups
+from afd_bench.trees import (
     Folds,
     FoldTrees,
     TreeData,
     plain_candidates,
     remote_round,
 )
+from afd_bench.trees.c45 import C45Classifier
+from afd_bench.validation import is_integer, rank_codes
 
 #: ``repeats="auto"``: repeat the cross-validation until a subset's score pools about this many
 #: test predictions (``ceil(AUTO_TEST_PREDICTIONS / n)`` splits, at most ``MAX_REPEATS``)
@@ -100,7 +103,7 @@ class C45Greedy(DemoSelector):
         repeats: How many fold assignments score each subset (an integer >= 1), or
             ``"auto"`` (see the module docstring).
         tree: ``"cart"`` (this module's entropy tree) or ``"c45"``
-            (``afd_bench.c45_tree.C45Classifier``).
+            (``afd_bench.trees.C45Classifier``).
         max_depth: Depth limit of the trees (None: unlimited).
         min_samples_leaf: Fewest training samples in a leaf.
         split_alpha: Significance level of the pre-pruning test (``"cart"``); None: no test.
@@ -132,7 +135,7 @@ class C45Greedy(DemoSelector):
 
     name = "c45-greedy"
 
-    def __init__(self, tol_step: float = 0.02, tol_total: float = 0.10, cv: int = 10,
+    def __init__(self, *, tol_step: float = 0.02, tol_total: float = 0.10, cv: int = 10,
                  repeats: int | str = "auto", tree: str = "cart", max_depth: int | None = None,
                  min_samples_leaf: int = 1,
                  split_alpha: float | None = 0.01, random_state: int | None = None,
@@ -202,9 +205,7 @@ class C45Greedy(DemoSelector):
         if self.prefilter is None:
             return np.ones(X.shape[1], dtype=bool)
         if isinstance(self.prefilter, str):
-            from afd_bench.plugins import get_selector
-
-            pre = get_selector(self.prefilter)
+            pre = build("selector", self.prefilter)
         else:
             pre = clone(self.prefilter)
         if "random_state" in pre.get_params() and self.random_state is not None:
@@ -217,9 +218,7 @@ class C45Greedy(DemoSelector):
     def _select(self, X, y, groups, episodes):
         self._check_params()
         n, p = X.shape
-        codes = np.empty(X.shape, dtype=np.int32)
-        for j in range(p):  # rank codes 0..V-1 per column (order-preserving)
-            codes[:, j] = np.unique(X[:, j], return_inverse=True)[1].ravel()
+        codes = rank_codes(X, np.int32)  # 0..V-1 per column (order-preserving)
         classes, yc = np.unique(y, return_inverse=True)
         yc = yc.ravel().astype(np.intp)
         folds = self._folds(n, groups, episodes)
@@ -232,7 +231,9 @@ class C45Greedy(DemoSelector):
         n_test = int(sizes.sum())  # n x repeats_
         self.accuracy_majority_ = majority / n_test
         evaluate = self._evaluator(codes, yc, len(classes), folds)
-        self.trace_, self.subsets_, scores = [], {}, []
+        self.trace_: list[dict[str, Any]] = []
+        self.subsets_: dict[int, dict[str, Any]] = {}
+        scores: list[float] = []
         t0 = time.perf_counter()
 
         def record(entry: dict[str, Any], per_fold: np.ndarray | None) -> None:
@@ -285,11 +286,6 @@ class C45Greedy(DemoSelector):
         return S
 
     def _c45(self) -> Any:
-        try:
-            from afd_bench.c45_tree import C45Classifier
-        except ImportError as exc:
-            raise ImportError("tree='c45' needs afd_bench.c45_tree.C45Classifier, which could "
-                              f"not be imported ({exc}); use tree='cart'") from exc
         accepted = inspect.signature(C45Classifier).parameters
         return C45Classifier(**{k: getattr(self, k) for k in accepted
                                 if k in ("max_depth", "min_samples_leaf", "random_state")})

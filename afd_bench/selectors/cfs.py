@@ -33,6 +33,7 @@ import numpy as np
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.selectors.base import DemoSelector
+from afd_bench.validation import is_integer, is_number, rank_codes
 
 _SMALL = 1e-6  # weka.core.Utils.SMALL: tolerance of Utils.eq
 _IMPROVE = 1e-5  # BestFirst: a forward step must beat the best merit by more than this
@@ -60,8 +61,7 @@ def _dense_codes(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     bad = np.flatnonzero((lo < 0) | (hi >= 64))
     if bad.size:
         X = X.copy()
-        for j in bad:
-            X[:, j] = np.unique(X[:, j], return_inverse=True)[1]
+        X[:, bad] = rank_codes(X[:, bad])
         hi = X.max(axis=0)
     return X, hi + 1
 
@@ -363,8 +363,7 @@ def add_locally_predictive(su: SymmetricUncertainty, subset: tuple) -> list[int]
 
 
 def _check_params(est: Any) -> None:
-    if isinstance(est.max_stale, bool) or not isinstance(est.max_stale, int | np.integer) \
-            or est.max_stale < 1:
+    if not is_integer(est.max_stale) or est.max_stale < 1:
         raise ValueError(f"max_stale must be a positive integer (WEKA's -N): got "
                          f"{est.max_stale!r}")
     if est.direction not in DIRECTIONS:
@@ -408,7 +407,7 @@ class CFS(DemoSelector):
 
     name = "cfs"
 
-    def __init__(self, max_stale: int = 5, locally_predictive: bool = True,
+    def __init__(self, *, max_stale: int = 5, locally_predictive: bool = True,
                  direction: str = "forward"):
         self.max_stale = max_stale
         self.locally_predictive = locally_predictive
@@ -446,7 +445,7 @@ class CFSVoting(CFS):
 
     name = "cfs-voting"
 
-    def __init__(self, threshold: float = 0.5, max_stale: int = 5,
+    def __init__(self, *, threshold: float = 0.5, max_stale: int = 5,
                  locally_predictive: bool = True, direction: str = "forward"):
         self.threshold = threshold
         self.max_stale = max_stale
@@ -456,9 +455,9 @@ class CFSVoting(CFS):
     def _select(self, X, y, groups, episodes):
         _check_params(self)
         t = self.threshold
-        if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 < t <= 1.0:
+        if not is_number(t) or not 0.0 < t <= 1.0:
             raise ValueError(f"threshold must be a fraction of teachers in (0, 1]: got {t!r}")
-        teachers = [] if groups is None else np.unique(groups)
+        teachers: Any = [] if groups is None else np.unique(groups)
         if len(teachers) <= 1:
             mask = super()._select(X, y, groups, episodes)
             self.trace_ = {"voting": False, "reason": "one teacher or no groups: plain CFS on "

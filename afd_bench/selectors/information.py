@@ -48,12 +48,3 @@ def mutual_information(X: np.ndarray, y: np.ndarray) -> np.ndarray:
     """I(X_j; y) = H(X_j) + H(y) - H(X_j, y) for every column j (bits, >= 0)."""
     mi = column_entropies(X) + entropy(y) - joint_entropies(X, y)
     return np.maximum(mi, 0.0)
-
-
-def symmetric_uncertainty(X: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """SU(X_j, y) = 2 I(X_j; y) / (H(X_j) + H(y)) for every column j; 0 when both are constant."""
-    hx = column_entropies(X)
-    hy = entropy(y)
-    mi = np.maximum(hx + hy - joint_entropies(X, y), 0.0)
-    denom = hx + hy
-    return np.where(denom > 0, 2.0 * mi / np.where(denom > 0, denom, 1.0), 0.0)

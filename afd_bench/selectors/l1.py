@@ -20,6 +20,8 @@ read off.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from sklearn.preprocessing import OneHotEncoder
 from sklearn.svm import l1_min_c
@@ -91,7 +93,7 @@ class L1Selector(DemoSelector):
         Z = enc.fit_transform(X).tocsr()
         owner = np.repeat(np.arange(p), [len(c) for c in enc.categories_])
         if len(np.unique(y)) < 2:
-            self.trace_ = {"reason": "one action: no feature predicts anything"}
+            self.trace_: dict[str, Any] = {"reason": "one action: no feature predicts anything"}
             return np.arange(p) == 0
         folds = grouped_folds(y, cv_groups(len(y), groups, episodes), self.cv)
         base = majority_accuracy(y, folds)
@@ -103,9 +105,9 @@ class L1Selector(DemoSelector):
         for train, test in folds:
             labels, codes = np.unique(y[train], return_inverse=True)
             parts.append((Design(Z[train], codes, len(labels)), labels, Z[test], y[test]))
-        fold_fits = [None] * len(parts)
-        fit = None
-        path = []
+        fold_fits: list[Any] = [None] * len(parts)
+        fit: Any = None
+        path: list[dict[str, Any]] = []
         for C in cs:
             # warm starts along the path: each C starts from the previous C's solution
             fit = self._solve(full, C, fit, self.solver_tol)

@@ -17,7 +17,7 @@ import numpy as np
 from sklearn.model_selection import GroupKFold
 from sklearn.tree import DecisionTreeClassifier
 
-from afd_bench.selectors.base import is_integer
+from afd_bench.validation import is_integer
 
 
 def grouped_folds(y: np.ndarray, groups: np.ndarray,

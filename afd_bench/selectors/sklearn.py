@@ -26,7 +26,10 @@ import inspect
 from typing import Any
 
 import numpy as np
+from mlxtend.feature_selection import SequentialFeatureSelector
 from sklearn.base import clone
+from sklearn.model_selection import GroupKFold
+from sklearn.tree import DecisionTreeClassifier
 
 from afd_bench.errors import InputError
 from afd_bench.hookspecs import hookimpl
@@ -136,10 +139,6 @@ class MlxtendSFS(DemoSelector):
         self.n_jobs = n_jobs
 
     def _build(self) -> Any:
-        from mlxtend.feature_selection import SequentialFeatureSelector
-        from sklearn.model_selection import GroupKFold
-        from sklearn.tree import DecisionTreeClassifier
-
         tree = DecisionTreeClassifier(criterion="entropy", random_state=self.random_state,
                                       min_samples_leaf=self.min_samples_leaf)
         return SequentialFeatureSelector(clone(tree), k_features=self.k_features, forward=False,

@@ -15,14 +15,11 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from afd_bench.seeding import child_seed
+
 if TYPE_CHECKING:
     from afd_bench.demos import Demonstrations
     from afd_bench.domains.base import Domain, Teacher
-
-
-def child_seed(seed: np.random.SeedSequence, stream: int) -> np.random.SeedSequence:
-    """The ``stream``-th child of ``seed``, without mutating it (unlike ``spawn``)."""
-    return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, stream))
 
 
 class Policy:
@@ -49,14 +46,44 @@ class Budget:
 
 @dataclass(frozen=True)
 class EvalSettings:
-    """Shared evaluation: every ``every`` episodes, ``episodes`` greedy games on fixed seeds.
+    """Shared evaluation and the convergence rule (this is the one place it is written down).
 
-    Convergence: where the domain has a ``max_return`` (Pong: 60), the metric must reach it
-    and hold it for ``hold`` consecutive evaluations — a plateau below the optimum is not
-    convergence there.  Otherwise the metric must stay within ``tol`` (absolute, in metric
-    units: 0.02 is two points of success rate) of the best value seen for ``window``
-    consecutive evaluations, after having improved on the first evaluation by more than
-    ``tol``.  The converged point is the first evaluation of that stretch.
+    Every ``every`` training episodes (and at the end) the greedy policy plays ``episodes``
+    games on fixed seeds: one curve point, whose ``metric`` is the mean over those games
+    (return, or success rate) and ``sem`` its standard error from the games themselves
+    (sample std of the per-game returns, or 0/1 successes, over sqrt(games)).
+
+    Stopping early — the max-return rule.  Only where the domain has a ``max_return`` (Pong:
+    60): when the curve is at the max on ``hold`` consecutive evaluations, training stops
+    there if ``stop_on_converge`` (the default), and the first of them is the converged
+    point.  Nothing else stops a run: a domain without a maximum, or a curve short of it,
+    trains the whole budget, so ``stop_on_converge`` has no other effect.  (With it off, a
+    curve that ends in such a run at the max converges at that run's first evaluation.)
+
+    Otherwise convergence is decided once training has ended, on the whole curve (also on a
+    domain with a maximum: a plateau below it converges at its own level, and
+    ``max_reached_episode`` tells the two apart):
+
+    - the final level ``L`` is the mean of the last ``window`` evaluations, and the margin
+      ``max(tol, Z * s / sqrt(window))``, where ``s`` is the root mean square of their
+      ``sem`` and ``Z = 1.96`` (``afd_bench.evaluation.Z``): a 95% bound on a mean of
+      ``window`` evaluations; ``tol`` is absolute, in metric units (0.02 is two points of
+      success rate);
+    - the curve must have risen: ``L`` exceeds the first evaluation (the untrained policy)
+      by more than ``max(tol, Z * sqrt(sem_0**2 + s**2 / window))``, a 95% bound on that
+      difference;
+    - the converged point is then the first evaluation that lies within ``L ± margin`` and
+      from which every mean of ``window`` consecutive evaluations, to the end of the curve,
+      lies within ``L ± margin`` too.
+
+    Otherwise (or with no more than ``window`` evaluations) the run never converged
+    (``None``).  So a curve that wobbles around one level does not converge, one that peaks
+    and falls back converges (if at all) once it has settled, and no later stretch of the
+    curve contradicts the converged point.  The margin widens with the games' noise: with
+    too few evaluation games a small improvement cannot be told from noise and the run
+    reports "never converged" — evaluate with more games (``episodes``) to resolve it.
+    ``max_reached_episode`` is, separately, the first evaluation of the first run of ``hold``
+    evaluations at the max.
     """
 
     every: int = 10
@@ -92,13 +119,18 @@ class Task:
 
 @dataclass(frozen=True)
 class CurvePoint:
-    """One evaluation of the greedy policy during training."""
+    """One evaluation of the greedy policy during training.
+
+    ``sem`` is the standard error of ``metric`` over the evaluation games (0 when unknown,
+    e.g. from one game); the convergence rule (``EvalSettings``) uses it.
+    """
 
     episodes: int
     steps: int
     metric: float
     policy_size: int
     seconds: float
+    sem: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)

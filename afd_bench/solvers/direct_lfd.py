@@ -6,7 +6,7 @@ reward, so its result has no training episodes and a single curve point.
 
 ``tree="cart"`` (the default) is scikit-learn's ``DecisionTreeClassifier(criterion="entropy")``
 -- CART grown with the entropy criterion, unpruned, not Quinlan's C4.5.  ``tree="c45"`` is
-``afd_bench.c45_tree.C45Classifier``: gain-ratio splits, one branch per nominal value and
+``afd_bench.trees.C45Classifier``: gain-ratio splits, one branch per nominal value and
 pessimistic pruning with WEKA J48's defaults, which is what the paper names.  CART is the
 default because J48's pruning collapses the policy on our synthetic teachers' data: about half
 of Frogger's samples are ``stay`` (teachers waiting for a gap), and the pruned tree presses
@@ -33,6 +33,7 @@ from afd_bench.errors import AfdBenchError
 from afd_bench.evaluation import evaluate
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import CurvePoint, LearnResult, Policy, Solver, Task
+from afd_bench.trees.c45 import C45Classifier
 
 
 class TreePolicy(Policy):
@@ -108,11 +109,6 @@ class DirectLfD(Solver):
         if self.tree == "cart":
             return DecisionTreeClassifier(criterion="entropy", **params)
         if self.tree == "c45":
-            try:
-                from afd_bench.c45_tree import C45Classifier
-            except ImportError as exc:
-                raise AfdBenchError("tree='c45' needs afd_bench.c45_tree.C45Classifier, which "
-                                    f"could not be imported ({exc}); use tree='cart'") from exc
             accepted = inspect.signature(C45Classifier).parameters
             return C45Classifier(**{k: v for k, v in params.items() if k in accepted})
         raise AfdBenchError(f"direct-lfd: tree must be 'cart' or 'c45', got {self.tree!r}")

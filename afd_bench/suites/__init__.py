@@ -67,6 +67,7 @@ from typing import Any
 
 from afd_bench.errors import SpecError, did_you_mean
 from afd_bench.hookspecs import hookimpl
+from afd_bench.plugins import load_plugins
 from afd_bench.provenance import looks_like_file
 
 HERE = Path(__file__).resolve().parent
@@ -123,8 +124,6 @@ def load_suite(suite: str | Path) -> Suite:
     path = Path(suite)
     if isinstance(suite, Path) or path.suffix.lower() == ".toml" or path.is_file():
         return parse_suite(_read(path), str(path), default_name=path.stem, base=path.parent)
-    from afd_bench.plugins import load_plugins
-
     obj = load_plugins().suites.get(str(suite))
     if isinstance(obj, Path) or (isinstance(obj, str) and "\n" not in obj):
         return parse_suite(_read(Path(obj)), str(obj), default_name=str(suite),
@@ -234,17 +233,3 @@ def _check_scales(table: Mapping[str, Any], allowed: Iterable[str], where: str) 
     for scale, settings in _table(table.get("scale", {}), f"{where} scale").items():
         check_keys(_table(settings, f"{where} scale.{scale}"), allowed,
                     f"{where} scale.{scale}")
-
-
-def _merge(layers: Iterable[Mapping[str, Any]], keys: Iterable[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for layer in layers:
-        for key in keys:
-            if key not in layer:
-                continue
-            value = layer[key]
-            if key in TABLES:
-                out[key] = {**out.get(key, {}), **dict(value)}
-            else:
-                out[key] = value
-    return out

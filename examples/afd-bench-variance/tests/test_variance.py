@@ -11,6 +11,10 @@ def test_contract():
     check_selector(VarianceSelector)
 
 
+def test_spread_meets_the_contract_with_scikit_learns_plain_fit():
+    check_selector(SpreadSelector)
+
+
 def test_normalised_entropy_known_values():
     X = np.array([[0, 0, 0], [0, 1, 1], [0, 2, 0], [0, 3, 0]])
     # constant; four equally frequent values; a 3:1 split, H = 0.811 bits

@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 
 from afd_bench.domains.base import Domain, Teacher, TeacherAgent
-from afd_bench.domains.frogger import (
+from afd_bench.domains.frogger.board import (
     BANK_ROW,
     CAR_L,
     CAR_R,

@@ -1,0 +1,102 @@
+"""One run as a flat record: the fields of ``afd-bench report --format json`` and CSV.
+
+``run_record`` flattens a ``RunResult``; ``runs_table`` stacks them as a DataFrame (what
+``afd_bench.load_results`` returns); ``row_kind`` and ``run_label`` say which row of a
+comparison table a run belongs to.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+#: Fields of one run in the JSON and CSV outputs, in order.
+RUN_FIELDS = (
+    "run_id", "experiment", "label", "domain", "demos", "selector", "solver", "seed", "scale",
+    "status", "error", "metric", "final_mean", "episodes", "episodes_to_converge",
+    "episodes_to_max", "steps", "steps_to_converge", "policy_size", "selected_features",
+    "n_selected", "selection_seconds", "solver_seconds", "wall_seconds", "n_demo_samples",
+    "n_demo_episodes", "demo_keep", "demo_drop_idle", "n_demo_samples_recorded",
+    "n_demo_episodes_recorded",
+)
+
+def row_kind(spec: Any) -> str:
+    """The comparison-table row kind of a run: ``teacher``, ``rl``, ``lfd`` or ``afd``."""
+    if spec.solver == "teacher":
+        return "teacher"
+    if spec.selector == "all":
+        return "lfd" if spec.solver == "direct-lfd" else "rl"
+    return "afd"
+
+
+def run_label(spec: Any) -> str:
+    """The row label: the spec's ``label`` if it has one, else derived from selector/solver."""
+    label = getattr(spec, "label", "") or ""
+    if label:
+        return str(label)
+    kind = row_kind(spec)
+    if kind == "teacher":
+        return "Teacher"
+    if kind == "lfd":
+        return "Direct LfD"
+    if kind == "rl":
+        return f"RL alone ({spec.solver})"
+    return f"AfD {spec.selector} + {spec.solver}"
+
+
+def first_line(text: Any) -> str:
+    """The first non-empty line of an error text (no traceback)."""
+    for line in str(text or "").splitlines():
+        if line.strip():
+            return line.strip()
+    return ""
+
+
+def _num(v: Any) -> Any:
+    """A JSON-safe number: NaN/inf become None, numpy scalars plain Python."""
+    if v is None:
+        return None
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def run_record(result: Any) -> dict[str, Any]:
+    """One run as a flat dict with the fields of :data:`RUN_FIELDS`."""
+    spec, m = result.spec, result.metrics or {}
+    rec: dict[str, Any] = {
+        "run_id": result.run_id,
+        "experiment": str(getattr(spec, "experiment", "") or ""),
+        "label": run_label(spec),
+        "domain": spec.domain,
+        "demos": spec.demos,
+        "selector": spec.selector,
+        "solver": spec.solver,
+        "seed": int(spec.seed),
+        "scale": spec.scale,
+        "status": result.status,
+        "error": result.error,
+        "selected_features": list(result.selected_features or []),
+    }
+    filters = m.get("demo_filters") or {}
+    steps = filters.get("steps") or [{}]
+    rec.update(demo_keep=filters.get("keep"), demo_drop_idle=filters.get("drop_idle"),
+               n_demo_samples_recorded=steps[0].get("samples"),
+               n_demo_episodes_recorded=steps[0].get("episodes"))
+    for key in RUN_FIELDS:
+        if key not in rec:
+            rec[key] = _num(m.get(key))
+    if rec["n_selected"] is None and result.status == "ok":
+        rec["n_selected"] = len(rec["selected_features"])
+    return {k: rec[k] for k in RUN_FIELDS}
+
+
+def runs_table(results: Iterable[Any]) -> pd.DataFrame:
+    """One row per run (columns :data:`RUN_FIELDS`), in the given order."""
+    return pd.DataFrame([run_record(r) for r in results], columns=list(RUN_FIELDS))
