@@ -23,12 +23,12 @@ import numpy as np
 
 from afd_bench.demos import Demonstrations, read_demos, record_demos
 from afd_bench.errors import AfdBenchError, RunTimeout, SpecError, did_you_mean
-from afd_bench.evaluation import evaluate
 from afd_bench.plugins import build
 from afd_bench.provenance import looks_like_file, provenance
 from afd_bench.records import RunResult, RunSpec, jsonable
 from afd_bench.seeding import child_seed, integer_seeds
 from afd_bench.solvers.base import Budget, EvalSettings, LearnResult, Task
+from afd_bench.solvers.evaluation import evaluate
 
 STREAM_DEMOS, STREAM_SELECTOR, STREAM_SOLVER, STREAM_EVAL, STREAM_FINAL = range(5)
 

@@ -23,7 +23,7 @@ LAYERS = [
     ("foundation", {"version", "errors", "validation", "seeding", "records", "hookspecs"}),
     ("plugin machinery", {"registry", "plugins"}),
     ("environments, data and learners", {"domains", "demos", "trees", "abstraction"}),
-    ("plugin kinds", {"selectors", "solvers", "evaluation", "tables"}),
+    ("plugin kinds", {"selectors", "solvers", "evaluation"}),
     ("one run, suites", {"provenance", "experiment", "suites"}),
     ("grids of runs", {"grid", "store", "executors", "compare"}),
     ("outputs", {"reports", "describe", "progress", "api"}),
@@ -161,6 +161,21 @@ def _says_why(module: str, lineno: int) -> bool:
                 return False
         i -= 1
     return False
+
+
+def test_no_import_cycles_between_units():
+    """Top-level modules and subpackages (``solvers``, ``evaluation``, ...) too."""
+    graph: dict[str, set[str]] = {}
+    for m in MODULES:
+        for t, *_ in _imports(m):
+            if t and _unit(t) != _unit(m) and _unit(m):
+                graph.setdefault(_unit(m), set()).add(_unit(t))
+    closure = {u: set(v) for u, v in graph.items()}
+    for _ in range(len(closure)):
+        for u in closure:
+            closure[u] |= {w for v in list(closure[u]) for w in closure.get(v, ())}
+    circles = sorted(u for u in closure if u in closure[u])
+    assert not circles, f"units that import themselves through others: {circles}"
 
 
 def test_function_level_imports_say_why():

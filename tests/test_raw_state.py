@@ -4,7 +4,7 @@ import numpy as np
 
 from afd_bench.abstraction import Abstraction
 from afd_bench.experiment import RunSpec, run
-from afd_bench.tables import QTable
+from afd_bench.solvers.qtable import QTable
 
 
 def raw_run(steps, cap=2_000_000, solver="q-learning"):

@@ -2,7 +2,8 @@
 
 A task carries everything a solver may use: a domain factory, the feature subset, the
 demonstrations, a budget, the shared evaluation settings, a seed and a progress callback.
-Evaluation and convergence detection live in ``afd_bench.evaluation`` and are shared by all
+Evaluation and convergence detection live in ``afd_bench.solvers.evaluation`` (re-exported
+by ``afd_bench.evaluation``) and are shared by all
 solvers, so every learning curve means the same thing.
 """
 

@@ -30,9 +30,9 @@ import numpy as np
 from sklearn.tree import DecisionTreeClassifier
 
 from afd_bench.errors import AfdBenchError
-from afd_bench.evaluation import evaluate
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import CurvePoint, LearnResult, Policy, Solver, Task
+from afd_bench.solvers.evaluation import evaluate
 from afd_bench.trees.c45 import C45Classifier
 
 

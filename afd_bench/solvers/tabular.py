@@ -14,9 +14,9 @@ import numpy as np
 
 from afd_bench.abstraction import Abstraction
 from afd_bench.domains.base import Domain
-from afd_bench.evaluation import train_loop
 from afd_bench.solvers.base import LearnResult, Policy, Task
-from afd_bench.tables import QTable
+from afd_bench.solvers.evaluation import train_loop
+from afd_bench.solvers.qtable import QTable
 
 
 def make_table(task: Task, init: float = 0.0, env: Domain | None = None) -> QTable:

@@ -12,9 +12,9 @@ from typing import Any
 import numpy as np
 
 from afd_bench.errors import AfdBenchError
-from afd_bench.evaluation import evaluate
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Policy, Solver, Task
+from afd_bench.solvers.evaluation import evaluate
 
 
 class TeacherPolicy(Policy):

@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from afd_bench.evaluation import evaluate
 from afd_bench.solvers.base import CurvePoint, LearnResult, Policy
+from afd_bench.solvers.evaluation import evaluate
 from afd_bench.testing.contract import fail, same
 from afd_bench.testing.fixtures import CorridorMDP, corridor_task
 
