@@ -22,5 +22,12 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'afd_bench' has no attribute {name!r}")
 
 
-__all__ = ["__version__", "hookimpl", "get_domain", "get_selector", "get_solver", "load_plugins",
-           *_API]
+__all__ = [
+    "__version__",
+    "hookimpl",
+    "get_domain",
+    "get_selector",
+    "get_solver",
+    "load_plugins",
+    *_API,
+]

@@ -24,8 +24,12 @@ DENSE_LIMIT = 1 << 22
 class Abstraction:
     """Abstract-state keys for the features ``features`` (indices into the observation)."""
 
-    def __init__(self, cardinalities: Sequence[int], features: Sequence[int] | None = None,
-                 dense_limit: int = DENSE_LIMIT):
+    def __init__(
+        self,
+        cardinalities: Sequence[int],
+        features: Sequence[int] | None = None,
+        dense_limit: int = DENSE_LIMIT,
+    ):
         card = np.asarray(cardinalities, dtype=np.int64)
         idx = np.arange(len(card)) if features is None else np.asarray(features, dtype=np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= len(card)):
@@ -54,8 +58,7 @@ class Abstraction:
             for f, r in self._pairs:
                 k += values[f] * r
             return k
-        sub = np.ascontiguousarray(obs[self.features],
-                                   dtype=np.int64 if self._wide else np.uint8)
+        sub = np.ascontiguousarray(obs[self.features], dtype=np.int64 if self._wide else np.uint8)
         return int.from_bytes(hashlib.blake2b(sub.tobytes(), digest_size=8).digest(), "little")
 
     def keys(self, obs: np.ndarray) -> np.ndarray:

@@ -37,16 +37,25 @@ def _names(value: str | Sequence[str] | None) -> list[str] | None:
     return [str(n) for n in value]
 
 
-def run_grid(suite: str | Path = "paper", *, scale: str = "quick",
-             output: str | Path = DEFAULT_OUTPUT, domain: str | None = None,
-             demos: str | Sequence[str] | None = None,
-             selectors: str | Sequence[str] | None = None,
-             solvers: str | Sequence[str] | None = None, seeds: int | Sequence[int] | None = None,
-             timeout: float | None = None, keep: str | None = None,
-             drop_idle: bool | None = None,
-             settings: Mapping[str, Any] | Sequence[str] | None = None, jobs: int = 1,
-             dask: Any = None, progress: Callable[[dict[str, Any]], None] | None = None,
-             report: bool = True) -> CompareSummary:
+def run_grid(
+    suite: str | Path = "paper",
+    *,
+    scale: str = "quick",
+    output: str | Path = DEFAULT_OUTPUT,
+    domain: str | None = None,
+    demos: str | Sequence[str] | None = None,
+    selectors: str | Sequence[str] | None = None,
+    solvers: str | Sequence[str] | None = None,
+    seeds: int | Sequence[int] | None = None,
+    timeout: float | None = None,
+    keep: str | None = None,
+    drop_idle: bool | None = None,
+    settings: Mapping[str, Any] | Sequence[str] | None = None,
+    jobs: int = 1,
+    dask: Any = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+    report: bool = True,
+) -> CompareSummary:
     """Run a grid into ``output`` and (by default) write ``output/report.html``.
 
     Args:
@@ -75,19 +84,38 @@ def run_grid(suite: str | Path = "paper", *, scale: str = "quick",
     """
     loaded = load_suite(suite)
     overrides: dict[str, Any] = settings_from_assignments(settings or ())
-    overrides.update({k: v for k, v in {
-        "domain": domain, "demos": _names(demos), "selectors": _names(selectors),
-        "solvers": _names(solvers), "seeds": list(seeds) if isinstance(seeds, Sequence)
-        else seeds, "timeout": timeout, "keep": keep, "drop_idle": drop_idle,
-    }.items() if v is not None})
+    overrides.update(
+        {
+            k: v
+            for k, v in {
+                "domain": domain,
+                "demos": _names(demos),
+                "selectors": _names(selectors),
+                "solvers": _names(solvers),
+                "seeds": list(seeds) if isinstance(seeds, Sequence) else seeds,
+                "timeout": timeout,
+                "keep": keep,
+                "drop_idle": drop_idle,
+            }.items()
+            if v is not None
+        }
+    )
     specs = expand(loaded, scale, overrides)
     title = f"afd-bench: {loaded.name} suite ({scale})" + (f", {domain}" if domain else "")
     out = Path(output)
     emit = progress or (lambda event: None)
     with Store(out) as store:
         store.set_meta("last_compare", {"suite": loaded.name, "scale": scale, "title": title})
-        emit({"event": "grid", "suite": loaded.name, "scale": scale, "output": str(out),
-              "title": title, "runs": len(specs)})
+        emit(
+            {
+                "event": "grid",
+                "suite": loaded.name,
+                "scale": scale,
+                "output": str(out),
+                "title": title,
+                "runs": len(specs),
+            }
+        )
         summary = compare(specs, store, jobs=jobs, dask=dask, progress=progress)
         results = [r for r in (store.get(s.run_id) for s in specs) if r is not None]
     if report:

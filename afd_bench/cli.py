@@ -60,16 +60,24 @@ class _Parser(argparse.ArgumentParser):
 
 def _global_options(parser: argparse.ArgumentParser, suppress: bool) -> None:
     default = argparse.SUPPRESS if suppress else False
-    parser.add_argument("--debug", action="store_true", default=default,
-                        help="show the traceback of an error")
-    parser.add_argument("--no-plugins", action="store_true", default=default,
-                        help=f"do not load third-party plugins (sets {DISABLE_ENV}=1)")
+    parser.add_argument(
+        "--debug", action="store_true", default=default, help="show the traceback of an error"
+    )
+    parser.add_argument(
+        "--no-plugins",
+        action="store_true",
+        default=default,
+        help=f"do not load third-party plugins (sets {DISABLE_ENV}=1)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``afd-bench`` (exposed for documentation and tests)."""
-    p = _Parser(prog="afd-bench", description="Abstraction from Demonstration benchmarks: "
-                "select the features teachers use, learn in the small space, compare.")
+    p = _Parser(
+        prog="afd-bench",
+        description="Abstraction from Demonstration benchmarks: "
+        "select the features teachers use, learn in the small space, compare.",
+    )
     p.add_argument("--version", action="version", version=f"afd-bench {__version__}")
     _global_options(p, suppress=False)
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -80,55 +88,110 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("demos", help="record demonstrations of a domain's teachers")
     c.add_argument("domain", metavar="DOMAIN")
-    c.add_argument("--teachers", default="all", metavar="all|best|NAME",
-                   help="which teachers play (default: all)")
-    c.add_argument("--episodes", type=_positive_int, default=None, metavar="N",
-                   help="episodes per teacher (default: the domain's default)")
-    c.add_argument("-o", "--output", required=True, metavar="FILE",
-                   help="the .csv or .parquet file to write")
-    c.add_argument("--param", action="append", default=[], metavar="K=V",
-                   help="a domain parameter; V is read as a TOML value (repeatable)")
-    c.add_argument("--seed", type=int, default=0, metavar="S",
-                   help="seed (the same recording as runs of this seed; default 0)")
+    c.add_argument(
+        "--teachers",
+        default="all",
+        metavar="all|best|NAME",
+        help="which teachers play (default: all)",
+    )
+    c.add_argument(
+        "--episodes",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="episodes per teacher (default: the domain's default)",
+    )
+    c.add_argument(
+        "-o", "--output", required=True, metavar="FILE", help="the .csv or .parquet file to write"
+    )
+    c.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="K=V",
+        help="a domain parameter; V is read as a TOML value (repeatable)",
+    )
+    c.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed (the same recording as runs of this seed; default 0)",
+    )
     _global_options(c, suppress=True)
 
     c = sub.add_parser("select", help="run a feature selector on a demonstrations file")
     c.add_argument("demos", metavar="DEMOS", help="a .csv or .parquet demonstrations file")
     c.add_argument("--selector", required=True, metavar="NAME")
-    c.add_argument("--param", action="append", default=[], metavar="K=V",
-                   help="a selector parameter; V is read as a TOML value (repeatable)")
-    c.add_argument("--domain", metavar="D",
-                   help="the domain to check the file against (default: the one it records)")
+    c.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="K=V",
+        help="a selector parameter; V is read as a TOML value (repeatable)",
+    )
+    c.add_argument(
+        "--domain",
+        metavar="D",
+        help="the domain to check the file against (default: the one it records)",
+    )
     _filter_options(c)
-    c.add_argument("--seed", type=int, default=0, metavar="S",
-                   help="seed for a selector's random_state (default 0)")
+    c.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed for a selector's random_state (default 0)",
+    )
     c.add_argument("--json", action="store_true", help="print JSON")
     _global_options(c, suppress=True)
 
     c = sub.add_parser("compare", help="run a suite (default: the paper suite, quick)")
-    c.add_argument("suite", nargs="?", default="paper", metavar="SUITE",
-                   help="a suite name or .toml file (default: paper)")
+    c.add_argument(
+        "suite",
+        nargs="?",
+        default="paper",
+        metavar="SUITE",
+        help="a suite name or .toml file (default: paper)",
+    )
     c.add_argument("--domain", metavar="D", help="only the suite's experiments on domain D")
-    c.add_argument("--demos", type=_names, metavar="all|best|first:K|FILE",
-                   help="demo sets, comma-separated")
+    c.add_argument(
+        "--demos", type=_names, metavar="all|best|first:K|FILE", help="demo sets, comma-separated"
+    )
     c.add_argument("--selectors", type=_names, metavar="a,b", help="selectors (a grid)")
     c.add_argument("--solvers", type=_names, metavar="x,y", help="solvers (a grid)")
     c.add_argument("--seeds", type=_positive_int, metavar="N", help="seeds 0..N-1")
     c.add_argument("--scale", choices=("quick", "full"), default="quick")
-    c.add_argument("-o", "--output", default=DEFAULT_OUTPUT, metavar="DIR",
-                   help=f"output folder (default: ./{DEFAULT_OUTPUT}/)")
+    c.add_argument(
+        "-o",
+        "--output",
+        default=DEFAULT_OUTPUT,
+        metavar="DIR",
+        help=f"output folder (default: ./{DEFAULT_OUTPUT}/)",
+    )
     ex = c.add_mutually_exclusive_group()
-    ex.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
-                    help="local worker processes (default: one per CPU core; 1 runs in "
-                         "this process)")
+    ex.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: one per CPU core; 1 runs in this process)",
+    )
     ex.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler, tcp://host:8786")
-    c.add_argument("--timeout", type=_positive_float, metavar="S",
-                   help="seconds per run (overrides the suite)")
+    c.add_argument(
+        "--timeout", type=_positive_float, metavar="S", help="seconds per run (overrides the suite)"
+    )
     _filter_options(c)
-    c.add_argument("--set", action="append", default=[], metavar="K=V", dest="settings",
-                   help="override a setting: budget.episodes=5000, evaluation.every=20, "
-                        "selector.tol_step=0.01, solver.alpha=0.2, domain.max_steps=300, "
-                        "demo_episodes=10 (repeatable; V is read as TOML)")
+    c.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="K=V",
+        dest="settings",
+        help="override a setting: budget.episodes=5000, evaluation.every=20, "
+        "selector.tol_step=0.01, solver.alpha=0.2, domain.max_steps=300, "
+        "demo_episodes=10 (repeatable; V is read as TOML)",
+    )
     _global_options(c, suppress=True)
 
     c = sub.add_parser("describe", help="show a plugin's parameters (a domain's features)")
@@ -139,20 +202,37 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("report", help="write the report of an output folder")
     c.add_argument("dir", metavar="DIR")
-    c.add_argument("-o", "--output", metavar="FILE",
-                   help="where to write (default: DIR/report.html, or stdout for md/csv/json)")
-    c.add_argument("--format", choices=FORMATS, default=None,
-                   help="html, md, csv or json (default: from FILE's extension, else html)")
+    c.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        help="where to write (default: DIR/report.html, or stdout for md/csv/json)",
+    )
+    c.add_argument(
+        "--format",
+        choices=FORMATS,
+        default=None,
+        help="html, md, csv or json (default: from FILE's extension, else html)",
+    )
     _global_options(c, suppress=True)
     return p
 
 
 def _filter_options(c: argparse.ArgumentParser) -> None:
-    c.add_argument("--keep", choices=("successful", "all"), default=None,
-                   help="which episodes of the demonstrations to keep (default: successful "
-                        "where the domain measures success, else all)")
-    c.add_argument("--keep-idle", action="store_false", dest="drop_idle", default=None,
-                   help="keep redundant idle samples (default: drop them)")
+    c.add_argument(
+        "--keep",
+        choices=("successful", "all"),
+        default=None,
+        help="which episodes of the demonstrations to keep (default: successful "
+        "where the domain measures success, else all)",
+    )
+    c.add_argument(
+        "--keep-idle",
+        action="store_false",
+        dest="drop_idle",
+        default=None,
+        help="keep redundant idle samples (default: drop them)",
+    )
 
 
 def _default_jobs() -> int:
@@ -206,8 +286,10 @@ def main(argv: list[str] | None = None) -> int:
         os.environ[DISABLE_ENV] = "1"
     try:
         if args.command is None:
-            raise _UsageError("a command is required: list, describe, demos, select, compare or "
-                              "report (see 'afd-bench --help')")
+            raise _UsageError(
+                "a command is required: list, describe, demos, select, compare or "
+                "report (see 'afd-bench --help')"
+            )
         return COMMANDS[args.command](args)
     except AfdBenchError as exc:
         if exc.exit_code == 130:  # CompareInterrupted: the message is not an error
@@ -221,8 +303,11 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             traceback.print_exc()
         first = (str(exc).strip().splitlines() or [""])[0]
-        print(f"afd-bench: error: unexpected {type(exc).__name__}: {first} "
-              "(rerun with --debug to see the traceback)", file=sys.stderr)
+        print(
+            f"afd-bench: error: unexpected {type(exc).__name__}: {first} "
+            "(rerun with --debug to see the traceback)",
+            file=sys.stderr,
+        )
         return 1
     finally:
         if args.no_plugins:
@@ -290,12 +375,18 @@ def cmd_demos(args: argparse.Namespace) -> int:
     if not names:
         raise InputError(f"domain {args.domain!r} has no teachers to record")
     if args.teachers not in ("all", "best", *names):
-        raise InputError(f"unknown teacher {args.teachers!r}{did_you_mean(args.teachers, names)}"
-                         f" Use all, best or one of: {', '.join(names)}.")
+        raise InputError(
+            f"unknown teacher {args.teachers!r}{did_you_mean(args.teachers, names)}"
+            f" Use all, best or one of: {', '.join(names)}."
+        )
     # Same default and recording as the runs of this seed (None: each teacher's own count).
     episodes = args.episodes or env.default_demo_episodes
-    demos = recorded_demos(args.domain, json.dumps(params, sort_keys=True),
-                           None if episodes is None else int(episodes), int(args.seed))
+    demos = recorded_demos(
+        args.domain,
+        json.dumps(params, sort_keys=True),
+        None if episodes is None else int(episodes),
+        int(args.seed),
+    )
     scores = demos.teacher_scores(env.metric)
     if args.teachers == "best":
         keep = [best_teacher(demos, names, env.metric)]
@@ -307,8 +398,10 @@ def cmd_demos(args: argparse.Namespace) -> int:
         demos = demos.select_teachers(keep)
     demos.write(out)
     shown = ", ".join(f"{n} {score_text(scores[n], env.metric)}" for n in keep)
-    print(f"wrote {out}: {len(demos)} samples, {demos.n_episodes} episodes, {len(keep)} "
-          f"teacher{'s' if len(keep) != 1 else ''} ({shown})")
+    print(
+        f"wrote {out}: {len(demos)} samples, {demos.n_episodes} episodes, {len(keep)} "
+        f"teacher{'s' if len(keep) != 1 else ''} ({shown})"
+    )
     return 0
 
 
@@ -344,15 +437,19 @@ def cmd_select(args: argparse.Namespace) -> int:
         try:
             env = build("domain", demos.domain)
         except AfdBenchError as exc:
-            print(f"afd-bench: warning: {args.demos} records domain {demos.domain!r}, which "
-                  f"cannot be built here ({exc}); its features are not checked against it",
-                  file=sys.stderr)
+            print(
+                f"afd-bench: warning: {args.demos} records domain {demos.domain!r}, which "
+                f"cannot be built here ({exc}); its features are not checked against it",
+                file=sys.stderr,
+            )
         else:
             demos = demos.bind(env, str(args.demos))
     demos = demos.filtered_for(env, args.keep, args.drop_idle)
     if len(demos) == 0:
-        raise InputError(f"{args.demos}: no samples left after its filters "
-                         f"({describe_filters(demos)}); --keep all keeps every episode")
+        raise InputError(
+            f"{args.demos}: no samples left after its filters "
+            f"({describe_filters(demos)}); --keep all keeps every episode"
+        )
     selector = seed_selector(selector, np.random.SeedSequence(args.seed))
     t0 = time.perf_counter()
     try:
@@ -365,19 +462,34 @@ def cmd_select(args: argparse.Namespace) -> int:
     chosen = [n for n, keep in zip(demos.feature_names, mask, strict=True) if keep]
     filters = demos.info["filters"]
     if args.json:
-        print(json.dumps({
-            "selector": args.selector, "params": jsonable(params), "demos": str(args.demos),
-            "domain": demos.domain, "n_samples": len(demos),
-            "n_features": len(demos.feature_names), "filters": filters,
-            "selected_features": chosen, "n_selected": len(chosen), "seconds": seconds,
-            "trace": jsonable(getattr(selector, "trace_", None)), "warnings": warned,
-        }, indent=2))
+        print(
+            json.dumps(
+                {
+                    "selector": args.selector,
+                    "params": jsonable(params),
+                    "demos": str(args.demos),
+                    "domain": demos.domain,
+                    "n_samples": len(demos),
+                    "n_features": len(demos.feature_names),
+                    "filters": filters,
+                    "selected_features": chosen,
+                    "n_selected": len(chosen),
+                    "seconds": seconds,
+                    "trace": jsonable(getattr(selector, "trace_", None)),
+                    "warnings": warned,
+                },
+                indent=2,
+            )
+        )
     else:
         for name in chosen:
             print(name)
         print(f"demonstrations: {describe_filters(demos)}", file=sys.stderr)
-        print(f"{args.selector} chose {len(chosen)} of {len(demos.feature_names)} features "
-              f"from {len(demos)} samples in {seconds:.2f} s", file=sys.stderr)
+        print(
+            f"{args.selector} chose {len(chosen)} of {len(demos.feature_names)} features "
+            f"from {len(demos)} samples in {seconds:.2f} s",
+            file=sys.stderr,
+        )
     for line in warned:
         print(f"afd-bench: warning: {line}", file=sys.stderr)
     return 0
@@ -393,18 +505,32 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     def progress(event: dict[str, Any]) -> None:
         if event["event"] == "grid":
-            print(f"afd-bench: suite {event['suite']!r} at scale {event['scale']} into "
-                  f"{event['output']}", file=sys.stderr)
+            print(
+                f"afd-bench: suite {event['suite']!r} at scale {event['scale']} into "
+                f"{event['output']}",
+                file=sys.stderr,
+            )
         else:
             printer(event)
 
     with printer:
-        summary = run_grid(args.suite, scale=args.scale, output=args.output,
-                           domain=args.domain, demos=args.demos, selectors=args.selectors,
-                           solvers=args.solvers, seeds=args.seeds, timeout=args.timeout,
-                           keep=args.keep, drop_idle=args.drop_idle, settings=args.settings,
-                           jobs=args.jobs or _default_jobs(), dask=args.dask,
-                           progress=progress)
+        summary = run_grid(
+            args.suite,
+            scale=args.scale,
+            output=args.output,
+            domain=args.domain,
+            demos=args.demos,
+            selectors=args.selectors,
+            solvers=args.solvers,
+            seeds=args.seeds,
+            timeout=args.timeout,
+            keep=args.keep,
+            drop_idle=args.drop_idle,
+            settings=args.settings,
+            jobs=args.jobs or _default_jobs(),
+            dask=args.dask,
+            progress=progress,
+        )
     for line in summary.lines():
         print(line)
     print(f"results: {summary.store_path}")
@@ -438,8 +564,9 @@ def cmd_report(args: argparse.Namespace) -> int:
         suffix = Path(args.output).suffix.lower().lstrip(".") if args.output else "html"
         fmt = {"htm": "html", "markdown": "md"}.get(suffix, suffix)
         if fmt not in FORMATS:
-            raise InputError(f"cannot tell the format of {args.output!r}; "
-                             f"give --format ({', '.join(FORMATS)})")
+            raise InputError(
+                f"cannot tell the format of {args.output!r}; give --format ({', '.join(FORMATS)})"
+            )
     with Store(folder, create=False) as store:
         results = store.results()
         title = store.meta().get("last_compare", {}).get("title", f"afd-bench: {folder}")
@@ -457,5 +584,11 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"list": cmd_list, "demos": cmd_demos, "select": cmd_select,
-            "compare": cmd_compare, "describe": cmd_describe, "report": cmd_report}
+COMMANDS = {
+    "list": cmd_list,
+    "demos": cmd_demos,
+    "select": cmd_select,
+    "compare": cmd_compare,
+    "describe": cmd_describe,
+    "report": cmd_report,
+}

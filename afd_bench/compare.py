@@ -49,8 +49,15 @@ from afd_bench.records import RunResult, RunSpec
 from afd_bench.store import Store
 from afd_bench.suites import Suite, load_suite
 
-__all__ = ["CompareInterrupted", "CompareSummary", "WorkersDied", "compare", "expand",
-           "load_suite", "Suite"]
+__all__ = [
+    "CompareInterrupted",
+    "CompareSummary",
+    "WorkersDied",
+    "compare",
+    "expand",
+    "load_suite",
+    "Suite",
+]
 
 Progress = Callable[[dict[str, Any]], None]
 
@@ -79,11 +86,15 @@ class CompareSummary:
 
     def lines(self) -> list[str]:
         """A human-readable summary: counts, then one line per failed or timed-out run."""
-        counts = ", ".join(f"{self.counts.get(s, 0)} {s}" for s in ("ok", "failed", "timeout")
-                           if self.counts.get(s, 0) or s == "ok")
+        counts = ", ".join(
+            f"{self.counts.get(s, 0)} {s}"
+            for s in ("ok", "failed", "timeout")
+            if self.counts.get(s, 0) or s == "ok"
+        )
         stale = f", {self.stale} of them stale results recomputed" if self.stale else ""
-        out = [f"{self.total} runs: {counts} ({self.ran} run now{stale}, {self.skipped} "
-               "already done)"]
+        out = [
+            f"{self.total} runs: {counts} ({self.ran} run now{stale}, {self.skipped} already done)"
+        ]
         for spec, status, error in self.failures:
             out.append(f"  {status}: {describe(spec)} (run {spec.run_id}): {error}")
         return out
@@ -105,22 +116,31 @@ class CompareInterrupted(AfdBenchError):
         message = f"interrupted; {saved} runs saved; run the same command again to resume"
         n = len(self.in_flight)
         if n:
-            names = ", ".join(describe(s) for s in self.in_flight[:self.NAMED])
+            names = ", ".join(describe(s) for s in self.in_flight[: self.NAMED])
             if n > self.NAMED:
                 names += f" and {n - self.NAMED} more"
-            message += (f"; {n} run{' in flight was' if n == 1 else 's in flight were'} "
-                        f"stopped: {names}")
+            message += (
+                f"; {n} run{' in flight was' if n == 1 else 's in flight were'} stopped: {names}"
+            )
         super().__init__(message)
 
 
 def describe(spec: RunSpec) -> str:
     """A one-line name for a run: experiment, method label, demo set, seed."""
-    return (f"{spec.experiment or spec.domain} / {spec.label or spec.method} / "
-            f"demos {spec.demos} / seed {spec.seed}")
+    return (
+        f"{spec.experiment or spec.domain} / {spec.label or spec.method} / "
+        f"demos {spec.demos} / seed {spec.seed}"
+    )
 
 
-def compare(specs: Sequence[RunSpec], store: Store | str | Path, *, jobs: int = 1,
-            dask: Any = None, progress: Progress | None = None) -> CompareSummary:
+def compare(
+    specs: Sequence[RunSpec],
+    store: Store | str | Path,
+    *,
+    jobs: int = 1,
+    dask: Any = None,
+    progress: Progress | None = None,
+) -> CompareSummary:
     """Run the runs of ``specs`` not yet stored as ``ok``, committing each as it finishes.
 
     Args:
@@ -147,13 +167,21 @@ def compare(specs: Sequence[RunSpec], store: Store | str | Path, *, jobs: int = 
             db.close()
 
 
-def _compare(specs: list[RunSpec], store: Store, jobs: int, dask: Any,
-             progress: Progress | None) -> CompareSummary:
+def _compare(
+    specs: list[RunSpec], store: Store, jobs: int, dask: Any, progress: Progress | None
+) -> CompareSummary:
     emit = progress or (lambda event: None)
     todo, stale = plan(specs, store)
     skipped = len(specs) - len(todo)
-    emit({"event": "start", "total": len(specs), "todo": len(todo), "skipped": skipped,
-          "stale": stale})
+    emit(
+        {
+            "event": "start",
+            "total": len(specs),
+            "todo": len(todo),
+            "skipped": skipped,
+            "stale": stale,
+        }
+    )
     done = 0
     results: Iterator[tuple[RunResult, str, str]] = iter(())
     try:
@@ -168,8 +196,16 @@ def _compare(specs: list[RunSpec], store: Store, jobs: int, dask: Any,
         for result, started, ended in results:
             store.put(result, started, ended)
             done += 1
-            emit({"event": "run_done", "result": result, "done": done, "todo": len(todo),
-                  "skipped": skipped, "total": len(specs)})
+            emit(
+                {
+                    "event": "run_done",
+                    "result": result,
+                    "done": done,
+                    "todo": len(todo),
+                    "skipped": skipped,
+                    "total": len(specs),
+                }
+            )
     except KeyboardInterrupt:
         statuses = store.statuses()
         saved = sum(1 for s in specs if s.run_id in statuses)
@@ -177,8 +213,9 @@ def _compare(specs: list[RunSpec], store: Store, jobs: int, dask: Any,
         # Lets a live progress display stop before the message; a second Ctrl-C or a failing
         # callback here must not hide CompareInterrupted.
         with contextlib.suppress(Exception, KeyboardInterrupt):
-            emit({"event": "interrupted", "saved": saved, "total": len(specs),
-                  "in_flight": stopped})
+            emit(
+                {"event": "interrupted", "saved": saved, "total": len(specs), "in_flight": stopped}
+            )
         raise CompareInterrupted(saved, len(specs), stopped) from None
     finally:
         close = getattr(results, "close", None)
@@ -207,8 +244,9 @@ def plan(specs: Sequence[RunSpec], store: Store) -> tuple[list[RunSpec], int]:
     return todo, stale
 
 
-def _summary(specs: list[RunSpec], store: Store, skipped: int, ran: int,
-             stale: int = 0) -> CompareSummary:
+def _summary(
+    specs: list[RunSpec], store: Store, skipped: int, ran: int, stale: int = 0
+) -> CompareSummary:
     statuses = store.statuses()
     counts: dict[str, int] = {}
     failures = []
@@ -219,5 +257,12 @@ def _summary(specs: list[RunSpec], store: Store, skipped: int, ran: int,
             stored = store.get(spec.run_id)
             error = (stored.error or "") if stored is not None else "not stored"
             failures.append((spec, status, error.strip().splitlines()[0] if error else ""))
-    return CompareSummary(total=len(specs), skipped=skipped, ran=ran, counts=counts,
-                          failures=failures, store_path=store.path, stale=stale)
+    return CompareSummary(
+        total=len(specs),
+        skipped=skipped,
+        ran=ran,
+        counts=counts,
+        failures=failures,
+        store_path=store.path,
+        stale=stale,
+    )

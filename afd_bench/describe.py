@@ -18,8 +18,10 @@ from afd_bench.plugins import KINDS, build, load_plugins, parameters, plugin_ent
 from afd_bench.records import jsonable
 from afd_bench.suites import load_suite
 
-_SECTION = re.compile(r"^\s*(Args|Arguments|Parameters|Attributes|Returns|Raises|Yields|"
-                      r"Examples?|Notes?):\s*$")
+_SECTION = re.compile(
+    r"^\s*(Args|Arguments|Parameters|Attributes|Returns|Raises|Yields|"
+    r"Examples?|Notes?):\s*$"
+)
 _ITEM = re.compile(r"^(\s*)(\*{0,2}\w+)\s*(?:\([^)]*\))?\s*:\s*(.*)$")
 
 
@@ -58,8 +60,11 @@ def _default(p: inspect.Parameter) -> Any:
     if p.default is inspect.Parameter.empty:
         return "(required)"
     value = jsonable(p.default)
-    return value if isinstance(value, str | int | float | bool | list | dict) or value is None \
+    return (
+        value
+        if isinstance(value, str | int | float | bool | list | dict) or value is None
         else repr(p.default)
+    )
 
 
 def describe(kind: str, name: str) -> dict[str, Any]:
@@ -69,18 +74,24 @@ def describe(kind: str, name: str) -> dict[str, Any]:
     entry = plugin_entry(kind, name)
     if entry is None:
         raise UnknownPluginError(kind, name, load_plugins().registry(kind).names())
-    out: dict[str, Any] = {"kind": kind, "name": name, "summary": entry.summary(),
-                           **entry.origin.to_json()}
+    out: dict[str, Any] = {
+        "kind": kind,
+        "name": name,
+        "summary": entry.summary(),
+        **entry.origin.to_json(),
+    }
     if kind == "suite":
         return {**out, **_suite(name)}
     cls, factory, argument = resolve(kind, name) if ":" in name else (entry.obj, None, None)
     if factory is None and getattr(cls, "from_spec", None) is not None:
         out["spelled"] = f"{entry.name}:ARGUMENT -- " + _first_sentence(
-            (inspect.getdoc(cls.from_spec) or "").replace("\n", " "))
+            (inspect.getdoc(cls.from_spec) or "").replace("\n", " ")
+        )
     docs = {**arg_docs(cls.__init__), **arg_docs(cls)}
     known = parameters(cls) or {}
-    out["parameters"] = [{"name": n, "default": _default(p), "doc": docs.get(n, "")}
-                         for n, p in known.items()]
+    out["parameters"] = [
+        {"name": n, "default": _default(p), "doc": docs.get(n, "")} for n, p in known.items()
+    ]
     if kind == "domain":
         out.update(_domain(name))
     return out
@@ -91,13 +102,22 @@ def _domain(name: str) -> dict[str, Any]:
     try:
         labels = dict(getattr(env, "value_labels", {}) or {})
         return {
-            "metric": env.metric, "max_return": env.max_return, "gamma": env.gamma,
-            "max_steps": env.max_steps, "data_version": getattr(env, "data_version", None),
+            "metric": env.metric,
+            "max_return": env.max_return,
+            "gamma": env.gamma,
+            "max_steps": env.max_steps,
+            "data_version": getattr(env, "data_version", None),
             "default_demo_episodes": getattr(env, "default_demo_episodes", None),
-            "features": [{"name": n, "cardinality": int(c),
-                          **({"values": list(labels[n])} if n in labels else {})}
-                         for n, c in zip(env.feature_names, env.cardinalities, strict=True)],
-            "actions": list(env.action_names), "idle_action": env.idle_action,
+            "features": [
+                {
+                    "name": n,
+                    "cardinality": int(c),
+                    **({"values": list(labels[n])} if n in labels else {}),
+                }
+                for n, c in zip(env.feature_names, env.cardinalities, strict=True)
+            ],
+            "actions": list(env.action_names),
+            "idle_action": env.idle_action,
             "key_features": list(env.key_features),
             "teachers": [t.to_json() for t in env.teachers()],
         }
@@ -107,15 +127,26 @@ def _domain(name: str) -> dict[str, Any]:
 
 def _suite(name: str) -> dict[str, Any]:
     suite = load_suite(name)
-    return {"scales": suite.scales(), "experiments": [
-        {"name": n, "title": e.get("title", ""), "domain": e["domain"],
-         "methods": [m["label"] for m in e["methods"]]} for n, e in suite.experiments.items()]}
+    return {
+        "scales": suite.scales(),
+        "experiments": [
+            {
+                "name": n,
+                "title": e.get("title", ""),
+                "domain": e["domain"],
+                "methods": [m["label"] for m in e["methods"]],
+            }
+            for n, e in suite.experiments.items()
+        ],
+    }
 
 
 def format_description(d: dict[str, Any]) -> str:
     """The text ``afd-bench describe`` prints for ``describe()``'s result."""
-    lines = [f"{d['kind']} {d['name']}: {d['summary']}".rstrip(": "),
-             f"  from {d['package']} {d['version']} ({d['plugin']})"]
+    lines = [
+        f"{d['kind']} {d['name']}: {d['summary']}".rstrip(": "),
+        f"  from {d['package']} {d['version']} ({d['plugin']})",
+    ]
     if d.get("spelled"):
         lines.append(f"  spelled {d['spelled']}")
     params = d.get("parameters")
@@ -126,13 +157,17 @@ def format_description(d: dict[str, Any]) -> str:
             doc = f"  {p['doc']}" if p["doc"] else ""
             lines.append(f"  {p['name']:<{width}}  = {p['default']!r}{doc}")
     if d["kind"] == "domain":
-        lines.append(f"metric: {d['metric']}" + (f" (max {d['max_return']})"
-                                                 if d["max_return"] is not None else "")
-                     + f"; gamma {d['gamma']}; at most {d['max_steps']} steps")
+        lines.append(
+            f"metric: {d['metric']}"
+            + (f" (max {d['max_return']})" if d["max_return"] is not None else "")
+            + f"; gamma {d['gamma']}; at most {d['max_steps']} steps"
+        )
         lines.append(f"features ({len(d['features'])}):")
         if d["key_features"]:
-            lines.append(f"  key features (ground truth, never shown to selectors): "
-                         f"{', '.join(d['key_features'])}")
+            lines.append(
+                f"  key features (ground truth, never shown to selectors): "
+                f"{', '.join(d['key_features'])}"
+            )
         for f in d["features"][:40]:
             values = f"  values {', '.join(map(str, f['values']))}" if "values" in f else ""
             key = "  (key)" if f["name"] in d["key_features"] else ""
@@ -140,8 +175,11 @@ def format_description(d: dict[str, Any]) -> str:
         if len(d["features"]) > 40:
             lines.append(f"  ... and {len(d['features']) - 40} more (--json lists all)")
         lines.append(f"actions: {', '.join(d['actions'])}")
-        lines.append(f"teachers ({len(d['teachers'])}):" if d["teachers"]
-                     else "teachers: none (give a demonstrations file)")
+        lines.append(
+            f"teachers ({len(d['teachers'])}):"
+            if d["teachers"]
+            else "teachers: none (give a demonstrations file)"
+        )
         for t in d["teachers"]:
             lines.append(f"  {t['name']}  {t['skill']}  {t['style']}".rstrip())
     if d["kind"] == "suite":

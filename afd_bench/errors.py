@@ -65,8 +65,9 @@ class WorkersDied(AfdBenchError):
 class DemonstrationsError(InputError):
     """A demonstrations file that cannot be read; names the file, row and column."""
 
-    def __init__(self, path: object, message: str, row: int | None = None,
-                 column: str | None = None):
+    def __init__(
+        self, path: object, message: str, row: int | None = None, column: str | None = None
+    ):
         self.path, self.row, self.column = path, row, column
         where = str(path)
         if row is not None:

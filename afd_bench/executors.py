@@ -97,8 +97,14 @@ class _Runs:
         t = self.clock()
         if t - self.last_tick >= TICK_SECONDS:
             self.last_tick = t
-            self.emit({"event": "tick", "in_flight": self.in_flight,
-                       "elapsed": t - self.begun, "workers": workers})
+            self.emit(
+                {
+                    "event": "tick",
+                    "in_flight": self.in_flight,
+                    "elapsed": t - self.begun,
+                    "workers": workers,
+                }
+            )
 
 
 def run_serial(todo: list[RunSpec], emit: Progress | None) -> _Runs:
@@ -154,8 +160,10 @@ def _extra_names() -> tuple[str, ...]:
     for module in extra_plugins():
         name = getattr(module, "__name__", None)
         if not isinstance(name, str) or getattr(module, "__spec__", None) is None:
-            raise AfdBenchError(f"the extra plugin {module!r} is not an importable module, so "
-                                "worker processes cannot load it; run with jobs=1")
+            raise AfdBenchError(
+                f"the extra plugin {module!r} is not an importable module, so "
+                "worker processes cannot load it; run with jobs=1"
+            )
         names.append(name)
     return tuple(names)
 
@@ -163,9 +171,12 @@ def _extra_names() -> tuple[str, ...]:
 def _crashed(spec: RunSpec, exc: BaseException) -> RunResult:
     """A run whose worker died or could not return it: stored as failed."""
     tb = "".join(traceback.format_exception(exc))
-    return RunResult(spec=spec, status="failed",
-                     error=f"the worker running it failed: {type(exc).__name__}: {exc}\n\n{tb}",
-                     provenance=provenance(spec))
+    return RunResult(
+        spec=spec,
+        status="failed",
+        error=f"the worker running it failed: {type(exc).__name__}: {exc}\n\n{tb}",
+        provenance=provenance(spec),
+    )
 
 
 @contextlib.contextmanager
@@ -185,11 +196,13 @@ def run_processes(todo: list[RunSpec], jobs: int, emit: Progress | None = None) 
     return _Runs(emit, _processes, todo, jobs)
 
 
-def _processes(runs: _Runs, todo: list[RunSpec], jobs: int
-               ) -> Iterator[tuple[RunResult, str, str]]:
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_init_worker,
-                               initargs=(_extra_names(), os.environ.get(DISABLE_ENV)))
+def _processes(runs: _Runs, todo: list[RunSpec], jobs: int) -> Iterator[tuple[RunResult, str, str]]:
+    pool = ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_init_worker,
+        initargs=(_extra_names(), os.environ.get(DISABLE_ENV)),
+    )
     clean = False
     try:
         with _sigint_ignored():  # workers start with Ctrl-C ignored (inherited)
@@ -204,8 +217,10 @@ def _processes(runs: _Runs, todo: list[RunSpec], jobs: int
                 except BrokenProcessPool as exc:
                     # Which run killed its worker is unknown, and the others did not fail:
                     # keep what finished and let a rerun retry the rest.
-                    raise WorkersDied(f"a worker process died ({exc}); finished runs are "
-                                      "saved; run the same command again to resume") from exc
+                    raise WorkersDied(
+                        f"a worker process died ({exc}); finished runs are "
+                        "saved; run the same command again to resume"
+                    ) from exc
                 except Exception as exc:
                     out = (_crashed(futures[fut], exc), now(), now())
                 runs.finished(futures[fut])
@@ -234,8 +249,9 @@ def run_dask(todo: list[RunSpec], dask: Any, emit: Progress | None = None) -> _R
     return _Runs(emit, _dask_runs, todo, dask)
 
 
-def _dask_running(client: Any, pending: list[Any], by_key: dict[Any, RunSpec]
-                  ) -> tuple[list[RunSpec], int] | None:
+def _dask_running(
+    client: Any, pending: list[Any], by_key: dict[Any, RunSpec]
+) -> tuple[list[RunSpec], int] | None:
     """The runs Dask workers are running (approximately), and the number of worker threads.
 
     The scheduler lists the tasks sent to each worker, which may be a few more than its
@@ -250,17 +266,17 @@ def _dask_running(client: Any, pending: list[Any], by_key: dict[Any, RunSpec]
     running: list[tuple[int, RunSpec]] = []
     for worker, keys in processing.items():
         mine = sorted(order[k] for k in keys if k in order)
-        running += [(i, by_key[pending[i].key]) for i in mine[:max(1, threads.get(worker, 1))]]
+        running += [(i, by_key[pending[i].key]) for i in mine[: max(1, threads.get(worker, 1))]]
     return [spec for _, spec in sorted(running, key=lambda p: p[0])], sum(threads.values())
 
 
-def _dask_runs(runs: _Runs, todo: list[RunSpec], dask: Any
-               ) -> Iterator[tuple[RunResult, str, str]]:
+def _dask_runs(runs: _Runs, todo: list[RunSpec], dask: Any) -> Iterator[tuple[RunResult, str, str]]:
     try:
         from distributed import Client  # lazy: optional dependency (the dask extra)
     except ImportError:
-        raise InputError("the Dask executor needs the 'distributed' package: "
-                         "pip install 'afd-bench[dask]'") from None
+        raise InputError(
+            "the Dask executor needs the 'distributed' package: pip install 'afd-bench[dask]'"
+        ) from None
     own = not isinstance(dask, Client)
     if own:
         try:
@@ -272,8 +288,12 @@ def _dask_runs(runs: _Runs, todo: list[RunSpec], dask: Any
     futures = []
     try:
         extra, token = _extra_names(), uuid.uuid4().hex[:8]
-        futures = [client.submit(run_in_worker, spec, extra, pure=False,
-                                 key=f"afd-run-{spec.run_id}-{token}") for spec in todo]
+        futures = [
+            client.submit(
+                run_in_worker, spec, extra, pure=False, key=f"afd-run-{spec.run_id}-{token}"
+            )
+            for spec in todo
+        ]
         by_key = {f.key: spec for f, spec in zip(futures, todo, strict=True)}
         finished: queue.SimpleQueue[Any] = queue.SimpleQueue()
         for fut in futures:

@@ -44,14 +44,16 @@ def _make_factory(spec: RunSpec) -> Callable[[], Any]:
 
 
 @functools.lru_cache(maxsize=16)
-def recorded_demos(domain: str, params_json: str, episodes: int | None, seed: int
-                   ) -> Demonstrations:
+def recorded_demos(
+    domain: str, params_json: str, episodes: int | None, seed: int
+) -> Demonstrations:
     """Every teacher of ``domain`` playing ``episodes`` games, as the runs of ``seed`` see it.
 
     Cached: every method of one seed shares the recording.  Treat the result as read-only.
     """
-    spec = RunSpec(domain=domain, selector="all", solver="teacher",
-                   domain_params=json.loads(params_json))
+    spec = RunSpec(
+        domain=domain, selector="all", solver="teacher", domain_params=json.loads(params_json)
+    )
     factory = _make_factory(spec)
     env = factory()
     teachers = env.teachers()
@@ -80,8 +82,12 @@ def resolve_demos(spec: RunSpec, env: Any) -> Demonstrations | None:
         names = [t.name for t in env.teachers()]
         k = check_demo_set(demos_spec, names, spec.domain)
         episodes = spec.demo_episodes or env.default_demo_episodes
-        pooled = recorded_demos(spec.domain, json.dumps(spec.domain_params, sort_keys=True),
-                           None if episodes is None else int(episodes), int(spec.seed))
+        pooled = recorded_demos(
+            spec.domain,
+            json.dumps(spec.domain_params, sort_keys=True),
+            None if episodes is None else int(episodes),
+            int(spec.seed),
+        )
         if demos_spec == "all":
             demos = pooled
         elif demos_spec == "best":
@@ -94,8 +100,10 @@ def resolve_demos(spec: RunSpec, env: Any) -> Demonstrations | None:
             demos = pooled.select_teachers([demos_spec])
     demos = demos.filtered_for(env, spec.keep, spec.drop_idle)
     if len(demos) == 0:
-        raise SpecError(f"demo set {demos_spec!r} of {spec.domain!r} has no samples left "
-                        f"after its filters ({describe_filters(demos)})")
+        raise SpecError(
+            f"demo set {demos_spec!r} of {spec.domain!r} has no samples left "
+            f"after its filters ({describe_filters(demos)})"
+        )
     return demos
 
 
@@ -113,8 +121,10 @@ def check_demo_set(demo_set: str, teachers: Sequence[str], domain: str) -> int |
             ``first:K`` (K a positive integer) and the teachers' names.
     """
     if not teachers:
-        raise SpecError(f"domain {domain!r} has no teachers to record demo set {demo_set!r}; "
-                        "pass a demonstrations file (--demos FILE)")
+        raise SpecError(
+            f"domain {domain!r} has no teachers to record demo set {demo_set!r}; "
+            "pass a demonstrations file (--demos FILE)"
+        )
     if demo_set in ("all", "best") or demo_set in teachers:
         return None
     if demo_set.startswith("first:"):
@@ -125,9 +135,11 @@ def check_demo_set(demo_set: str, teachers: Sequence[str], domain: str) -> int |
         if k < 1:
             raise SpecError(f"demo set {demo_set!r}: K in first:K must be a positive integer")
         return k
-    raise SpecError(f"unknown demo set {demo_set!r}{did_you_mean(demo_set, teachers)}"
-                    f" Use all, best, first:K, a teacher name ({', '.join(teachers)}) "
-                    "or a .csv/.parquet file.")
+    raise SpecError(
+        f"unknown demo set {demo_set!r}{did_you_mean(demo_set, teachers)}"
+        f" Use all, best, first:K, a teacher name ({', '.join(teachers)}) "
+        "or a .csv/.parquet file."
+    )
 
 
 def demos_needed(spec: RunSpec, solver: Any) -> bool:
@@ -145,8 +157,10 @@ def demos_needed(spec: RunSpec, solver: Any) -> bool:
 
 def describe_filters(demos: Demonstrations) -> str:
     """One line: samples and episodes at each filter step of ``demos``."""
-    return "; ".join(f"{c['step']}: {c['samples']} samples, {c['episodes']} episodes"
-                     for c in demos.filter_counts())
+    return "; ".join(
+        f"{c['step']}: {c['samples']} samples, {c['episodes']} episodes"
+        for c in demos.filter_counts()
+    )
 
 
 def seed_selector(selector: Any, ss: np.random.SeedSequence) -> Any:
@@ -162,8 +176,7 @@ def seed_selector(selector: Any, ss: np.random.SeedSequence) -> Any:
     return selector
 
 
-def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = None
-            ) -> RunResult:
+def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = None) -> RunResult:
     """Run ``spec``; raises on failure (``run`` turns failures into stored results)."""
     t0 = time.perf_counter()
     factory = _make_factory(spec)
@@ -197,13 +210,20 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
 
     ev = EvalSettings(**spec.evaluation)
     budget = Budget(**spec.budget)
-    task = Task(domain_factory=factory, features=features,
-                feature_names=tuple(names if features is None else [names[i] for i in features]),
-                demos=demos, budget=budget, evaluation=ev,
-                seed=child_seed(ss, STREAM_SOLVER),
-                eval_seeds=integer_seeds(ss, STREAM_EVAL, ev.episodes),
-                teachers=tuple(_teachers_of(env, demos)), progress=progress,
-                max_table_entries=spec.max_table_entries, deadline=deadline)
+    task = Task(
+        domain_factory=factory,
+        features=features,
+        feature_names=tuple(names if features is None else [names[i] for i in features]),
+        demos=demos,
+        budget=budget,
+        evaluation=ev,
+        seed=child_seed(ss, STREAM_SOLVER),
+        eval_seeds=integer_seeds(ss, STREAM_EVAL, ev.episodes),
+        teachers=tuple(_teachers_of(env, demos)),
+        progress=progress,
+        max_table_entries=spec.max_table_entries,
+        deadline=deadline,
+    )
     learned: LearnResult = solver.learn(task)
     final = evaluate(env, learned.policy, integer_seeds(ss, STREAM_FINAL, ev.final_episodes))
     policy_score = jsonable(env.score_policy(learned.policy)) or {}
@@ -231,14 +251,26 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
         "selector_warnings": selector_warnings,
         "policy_score": policy_score,
     }
-    return RunResult(spec=spec, status="ok", metrics=metrics, selected_features=selected,
-                     selector_trace=jsonable(trace),
-                     curve=[p.to_json() for p in learned.curve],
-                     info=jsonable({**learned.info, **policy_score,
-                                    **({"best_teacher": demos.info["best_teacher"]}
-                                       if demos is not None and "best_teacher" in demos.info
-                                       else {})}),
-                     provenance=provenance(spec))
+    return RunResult(
+        spec=spec,
+        status="ok",
+        metrics=metrics,
+        selected_features=selected,
+        selector_trace=jsonable(trace),
+        curve=[p.to_json() for p in learned.curve],
+        info=jsonable(
+            {
+                **learned.info,
+                **policy_score,
+                **(
+                    {"best_teacher": demos.info["best_teacher"]}
+                    if demos is not None and "best_teacher" in demos.info
+                    else {}
+                ),
+            }
+        ),
+        provenance=provenance(spec),
+    )
 
 
 #: library deprecation notices are for developers, not for the reader of a run
@@ -251,9 +283,11 @@ def fit_selector(selector: Any, demos: Demonstrations) -> list[str]:
     with warnings.catch_warnings(record=True) as caught:
         # "default": once per place in the code, so a warning raised in a loop costs one record
         warnings.simplefilter("default")
-        selector.fit(demos.features_frame, demos.y,
-                     **fit_arguments(selector, groups=demos.teachers,
-                                     episodes=demos.episode_ids))
+        selector.fit(
+            demos.features_frame,
+            demos.y,
+            **fit_arguments(selector, groups=demos.teachers, episodes=demos.episode_ids),
+        )
     return _warning_lines(caught)
 
 
@@ -300,13 +334,13 @@ def run(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = None)
     try:
         return execute(spec, progress)
     except RunTimeout as exc:
-        return RunResult(spec=spec, status="timeout", error=str(exc),
-                         provenance=provenance(spec))
+        return RunResult(spec=spec, status="timeout", error=str(exc), provenance=provenance(spec))
     except KeyboardInterrupt:
         raise
     except Exception as exc:
-        return RunResult(spec=spec, status="failed",
-                         error=f"{type(exc).__name__}: {exc}\n\n{traceback.format_exc()}",
-                         provenance=provenance(spec))
-
-
+        return RunResult(
+            spec=spec,
+            status="failed",
+            error=f"{type(exc).__name__}: {exc}\n\n{traceback.format_exc()}",
+            provenance=provenance(spec),
+        )

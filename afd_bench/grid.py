@@ -30,13 +30,25 @@ from afd_bench.validation import is_integer, is_number
 
 #: what ``expand``'s overrides may hold: filters, the settings, and plugin parameters
 #: (``selector_params``/``solver_params`` apply to every plugin of the grid that takes them)
-OVERRIDE_KEYS = ("domain", "experiments", "selectors", "solvers", "selector_params",
-                 "solver_params", *SETTINGS)
+OVERRIDE_KEYS = (
+    "domain",
+    "experiments",
+    "selectors",
+    "solvers",
+    "selector_params",
+    "solver_params",
+    *SETTINGS,
+)
 
 
 #: the first part of a ``--set`` key and the setting it goes to
-_SET_TABLES = {"selector": "selector_params", "solver": "solver_params",
-               "domain": "domain_params", "budget": "budget", "evaluation": "evaluation"}
+_SET_TABLES = {
+    "selector": "selector_params",
+    "solver": "solver_params",
+    "domain": "domain_params",
+    "budget": "budget",
+    "evaluation": "evaluation",
+}
 
 
 def settings_from_assignments(items: Mapping[str, Any] | Iterable[str]) -> dict[str, Any]:
@@ -68,8 +80,10 @@ def settings_from_assignments(items: Mapping[str, Any] | Iterable[str]) -> dict[
         elif not dot and key in plain:
             out[key] = value
         else:
-            raise SpecError(f"--set {key}: unknown setting{did_you_mean(key, allowed) or '.'}"
-                            f" Use one of: {', '.join(allowed)}.")
+            raise SpecError(
+                f"--set {key}: unknown setting{did_you_mean(key, allowed) or '.'}"
+                f" Use one of: {', '.join(allowed)}."
+            )
     return out
 
 
@@ -109,8 +123,7 @@ def _seeds(value: Any, where: str) -> list[int]:
 def _demo_sets(value: Any, where: str) -> list[str]:
     sets = [value] if isinstance(value, str) else value
     if not isinstance(sets, list) or not sets or not all(isinstance(d, str) for d in sets):
-        raise SpecError(f"{where}: demos must be a demo set name or a list of them, "
-                        f"got {value!r}")
+        raise SpecError(f"{where}: demos must be a demo set name or a list of them, got {value!r}")
     return list(dict.fromkeys(sets))
 
 
@@ -123,8 +136,9 @@ def _filters(settings: Mapping[str, Any], where: str) -> tuple[str | None, bool 
     return keep, drop_idle
 
 
-def _grid_methods(exp: dict[str, Any], selectors: list[str] | None,
-                  solvers: list[str] | None) -> list[dict[str, Any]]:
+def _grid_methods(
+    exp: dict[str, Any], selectors: list[str] | None, solvers: list[str] | None
+) -> list[dict[str, Any]]:
     """The experiment's methods, or the selectors x solvers grid the overrides ask for.
 
     When only one axis is given, the other comes from the experiment's methods.  A grid cell
@@ -146,8 +160,11 @@ def _grid_methods(exp: dict[str, Any], selectors: list[str] | None,
                 continue
             by_sel: dict[str, Any] = next((m for m in methods if m["selector"] == sel), {})
             by_sol: dict[str, Any] = next((m for m in methods if m["solver"] == sol), {})
-            cell: dict[str, Any] = {k: v for k, v in by_sol.items()
-                                    if k not in ("label", "selector", "selector_params", "scale")}
+            cell: dict[str, Any] = {
+                k: v
+                for k, v in by_sol.items()
+                if k not in ("label", "selector", "selector_params", "scale")
+            }
             cell.update(selector=sel, solver=sol, label=f"{sel} + {sol}")
             if "selector_params" in by_sel:
                 cell["selector_params"] = by_sel["selector_params"]
@@ -185,14 +202,17 @@ class _PluginOverrides:
         unused = [k for k in self.params if k not in self.used]
         if unused:
             names = ", ".join(dict.fromkeys(self.names)) or "(none)"
-            raise SpecError(f"no {self.kind} of the grid takes the parameter {unused[0]!r}"
-                            f"{did_you_mean(unused[0], self.known) or '.'} Its {self.kind}s: "
-                            f"{names}; 'afd-bench describe {self.kind} NAME' lists a "
-                            "plugin's parameters.")
+            raise SpecError(
+                f"no {self.kind} of the grid takes the parameter {unused[0]!r}"
+                f"{did_you_mean(unused[0], self.known) or '.'} Its {self.kind}s: "
+                f"{names}; 'afd-bench describe {self.kind} NAME' lists a "
+                "plugin's parameters."
+            )
 
 
-def expand(suite: Suite, scale: str = "quick",
-           overrides: Mapping[str, Any] | None = None) -> list[RunSpec]:
+def expand(
+    suite: Suite, scale: str = "quick", overrides: Mapping[str, Any] | None = None
+) -> list[RunSpec]:
     """The runs of ``suite`` at ``scale``: experiments x demo sets x methods x seeds.
 
     Args:
@@ -217,8 +237,10 @@ def expand(suite: Suite, scale: str = "quick",
     overrides = {k: v for k, v in dict(overrides or {}).items() if v is not None}
     check_keys(overrides, OVERRIDE_KEYS, "overrides")
     if scale not in suite.scales():
-        raise SpecError(f"unknown scale {scale!r}{did_you_mean(scale, suite.scales())}"
-                        f" Suite {suite.name!r} has: {', '.join(suite.scales())}.")
+        raise SpecError(
+            f"unknown scale {scale!r}{did_you_mean(scale, suite.scales())}"
+            f" Suite {suite.name!r} has: {', '.join(suite.scales())}."
+        )
     overrides = _with_file_domain(overrides)
     experiments = _select_experiments(suite, overrides)
     selectors, solvers = overrides.get("selectors"), overrides.get("solvers")
@@ -234,25 +256,38 @@ def expand(suite: Suite, scale: str = "quick",
             settings = _merge(layers, ("selector_params", "solver_params", *SETTINGS))
             mwhere = f"{where} method {method['label']!r}"
             keep, drop_idle = _filters(settings, mwhere)
-            selector_params = {**settings.get("selector_params", {}),
-                               **sel_over.for_plugin(method["selector"])}
-            solver_params = {**settings.get("solver_params", {}),
-                             **sol_over.for_plugin(method["solver"])}
+            selector_params = {
+                **settings.get("selector_params", {}),
+                **sel_over.for_plugin(method["selector"]),
+            }
+            solver_params = {
+                **settings.get("solver_params", {}),
+                **sol_over.for_plugin(method["solver"]),
+            }
             for demos in _demo_sets(settings.get("demos", "all"), mwhere):
                 for seed in _seeds(settings.get("seeds", 1), mwhere):
-                    specs.append(RunSpec(
-                        domain=exp["domain"], selector=method["selector"],
-                        solver=method["solver"], seed=seed, demos=demos,
-                        demo_episodes=settings.get("demo_episodes"),
-                        domain_params=dict(settings.get("domain_params", {})),
-                        selector_params=dict(selector_params),
-                        solver_params=dict(solver_params),
-                        budget=dict(settings.get("budget", {})),
-                        evaluation=dict(settings.get("evaluation", {})),
-                        scale=scale, timeout=_timeout(settings.get("timeout"), mwhere),
-                        max_table_entries=int(settings.get("max_table_entries", 2_000_000)),
-                        label=method["label"], experiment=name, keep=keep,
-                        drop_idle=drop_idle))
+                    specs.append(
+                        RunSpec(
+                            domain=exp["domain"],
+                            selector=method["selector"],
+                            solver=method["solver"],
+                            seed=seed,
+                            demos=demos,
+                            demo_episodes=settings.get("demo_episodes"),
+                            domain_params=dict(settings.get("domain_params", {})),
+                            selector_params=dict(selector_params),
+                            solver_params=dict(solver_params),
+                            budget=dict(settings.get("budget", {})),
+                            evaluation=dict(settings.get("evaluation", {})),
+                            scale=scale,
+                            timeout=_timeout(settings.get("timeout"), mwhere),
+                            max_table_entries=int(settings.get("max_table_entries", 2_000_000)),
+                            label=method["label"],
+                            experiment=name,
+                            keep=keep,
+                            drop_idle=drop_idle,
+                        )
+                    )
     sel_over.check_all_used()
     sol_over.check_all_used()
     check_specs(specs)
@@ -278,13 +313,17 @@ def _with_file_domain(overrides: dict[str, Any]) -> dict[str, Any]:
     for f in files:
         domain = read_demos(f).domain
         if not domain:
-            raise SpecError(f"{f} does not record its domain (no afd-bench metadata); say "
-                            "which domain it belongs to with --domain")
+            raise SpecError(
+                f"{f} does not record its domain (no afd-bench metadata); say "
+                "which domain it belongs to with --domain"
+            )
         recorded[f] = domain
     if len(set(recorded.values())) > 1:
         shown = ", ".join(f"{f} ({d})" for f, d in recorded.items())
-        raise SpecError(f"the demonstrations files record different domains: {shown}; "
-                        "run them one domain at a time (--domain)")
+        raise SpecError(
+            f"the demonstrations files record different domains: {shown}; "
+            "run them one domain at a time (--domain)"
+        )
     return {**overrides, "domain": next(iter(recorded.values()))}
 
 
@@ -294,9 +333,11 @@ def _select_experiments(suite: Suite, overrides: Mapping[str, Any]) -> dict[str,
     if names:
         for n in names:
             if n not in experiments:
-                raise SpecError(f"suite {suite.name!r} has no experiment {n!r}"
-                                f"{did_you_mean(n, experiments)} Experiments: "
-                                f"{', '.join(experiments)}.")
+                raise SpecError(
+                    f"suite {suite.name!r} has no experiment {n!r}"
+                    f"{did_you_mean(n, experiments)} Experiments: "
+                    f"{', '.join(experiments)}."
+                )
         experiments = {n: experiments[n] for n in names}
     domain = overrides.get("domain")
     if domain:
@@ -304,9 +345,11 @@ def _select_experiments(suite: Suite, overrides: Mapping[str, Any]) -> dict[str,
         experiments = {n: e for n, e in experiments.items() if e["domain"] == domain}
         if not experiments:
             if not (overrides.get("selectors") and overrides.get("solvers")):
-                raise SpecError(f"suite {suite.name!r} has no experiment on domain {domain!r} "
-                                f"(its domains: {', '.join(suite.domains())}); give both "
-                                "selectors and solvers to run a grid on it")
+                raise SpecError(
+                    f"suite {suite.name!r} has no experiment on domain {domain!r} "
+                    f"(its domains: {', '.join(suite.domains())}); give both "
+                    "selectors and solvers to run a grid on it"
+                )
             experiments = {domain: {"domain": domain, "methods": [], "scale": {}}}
     return experiments
 
@@ -339,32 +382,38 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
     for spec in specs:
         where = f"{spec.experiment or spec.domain} / {spec.label or spec.method}"
         parts = {}
-        for kind, name, params in (("domain", spec.domain, spec.domain_params),
-                                   ("selector", spec.selector, spec.selector_params),
-                                   ("solver", spec.solver, spec.solver_params)):
+        for kind, name, params in (
+            ("domain", spec.domain, spec.domain_params),
+            ("selector", spec.selector, spec.selector_params),
+            ("solver", spec.solver, spec.solver_params),
+        ):
             key = _key(kind, name, params)
             if key not in built:
                 built[key] = _built(kind, name, params, where)
             parts[kind] = built[key]
-        for cls, values, label in ((Budget, spec.budget, "budget"),
-                                   (EvalSettings, spec.evaluation, "evaluation")):
+        for cls, values, label in (
+            (Budget, spec.budget, "budget"),
+            (EvalSettings, spec.evaluation, "evaluation"),
+        ):
             known = [f.name for f in fields(cls)]
             for key in values:
                 if key not in known:
-                    raise SpecError(f"{where}: unknown {label} setting {key!r}"
-                                    f"{did_you_mean(key, known)} Allowed: {', '.join(known)}.")
+                    raise SpecError(
+                        f"{where}: unknown {label} setting {key!r}"
+                        f"{did_you_mean(key, known)} Allowed: {', '.join(known)}."
+                    )
         needed = demos_needed(spec, parts["solver"])
-        dkey = _key(spec.domain, spec.domain_params, spec.demos, spec.keep, spec.drop_idle,
-                    needed)
+        dkey = _key(spec.domain, spec.domain_params, spec.demos, spec.keep, spec.drop_idle, needed)
         if dkey in demo_sets:
             continue
         demo_sets.add(dkey)
         env = parts["domain"]
         if looks_like_file(spec.demos):
-            demos = read_demos(Path(spec.demos), env).filtered_for(env, spec.keep,
-                                                                   spec.drop_idle)
+            demos = read_demos(Path(spec.demos), env).filtered_for(env, spec.keep, spec.drop_idle)
             if len(demos) == 0:
-                raise SpecError(f"{where}: {spec.demos} has no samples left after its "
-                                "filters; keep = \"all\" keeps every episode")
+                raise SpecError(
+                    f"{where}: {spec.demos} has no samples left after its "
+                    'filters; keep = "all" keeps every episode'
+                )
         elif spec.demos != "none" and (needed or env.teachers()):
             check_demo_set(spec.demos, [t.name for t in env.teachers()], spec.domain)

@@ -70,8 +70,12 @@ class Plugins:
     problems: list[str] = field(default_factory=list)
 
     def registry(self, kind: str) -> Registry:
-        return {"domain": self.domains, "selector": self.selectors, "solver": self.solvers,
-                "suite": self.suites}[kind]
+        return {
+            "domain": self.domains,
+            "selector": self.selectors,
+            "solver": self.solvers,
+            "suite": self.suites,
+        }[kind]
 
     def entries(self) -> list[Entry]:
         return [e for k in KINDS for e in self.registry(k).entries()]
@@ -106,8 +110,9 @@ def make_plugin_manager(load_entry_points: bool | None = None) -> pluggy.PluginM
         try:
             module = importlib.import_module(modname)
         except Exception as exc:  # same rule as third parties: warn, keep the rest
-            msg = (f"afd_bench built-in plugin {modname!r} failed to load: "
-                   f"{type(exc).__name__}: {exc}")
+            msg = (
+                f"afd_bench built-in plugin {modname!r} failed to load: {type(exc).__name__}: {exc}"
+            )
             pm.afd_entry_point_problems.append(msg)  # type: ignore[attr-defined]
             warnings.warn(msg, PluginLoadWarning, stacklevel=2)
             continue
@@ -145,7 +150,8 @@ def check_pending(pm: pluggy.PluginManager) -> None:
             f"afd_bench plugin {plugin!r}{f' from {dist[0]} {dist[1]}' if dist else ''} "
             f"implements the unknown hook {name!r}{hint} Known hooks: "
             f"{', '.join(known)}. Fix the plugin, or set {DISABLE_ENV}=1 to run without "
-            "third-party plugins.") from exc
+            "third-party plugins.",
+        ) from exc
 
 
 def _load_entry_points(pm: pluggy.PluginManager) -> None:
@@ -157,8 +163,10 @@ def _load_entry_points(pm: pluggy.PluginManager) -> None:
         dist = ep.dist.name if ep.dist is not None else "?"
         version = ep.dist.version if ep.dist is not None else "unknown"
         if ep.name in seen:
-            msg = (f"afd_bench plugin entry point {ep.name!r} is declared twice "
-                   f"({seen[ep.name]} and {dist}); keeping the first")
+            msg = (
+                f"afd_bench plugin entry point {ep.name!r} is declared twice "
+                f"({seen[ep.name]} and {dist}); keeping the first"
+            )
             problems.append(msg)
             warnings.warn(msg, PluginLoadWarning, stacklevel=3)
             continue
@@ -169,8 +177,10 @@ def _load_entry_points(pm: pluggy.PluginManager) -> None:
             if ep.dist is not None:  # the exact origin, better than guessing from the module
                 dists[f"entrypoint:{ep.name}"] = (dist, version)
         except Exception as exc:  # a broken plugin must not stop the others
-            msg = (f"afd_bench plugin {ep.name!r} from {dist} ({ep.value}) failed to load: "
-                   f"{type(exc).__name__}: {exc}")
+            msg = (
+                f"afd_bench plugin {ep.name!r} from {dist} ({ep.value}) failed to load: "
+                f"{type(exc).__name__}: {exc}"
+            )
             problems.append(msg)
             warnings.warn(msg, PluginLoadWarning, stacklevel=3)
 
@@ -213,8 +223,11 @@ def collect(pm: pluggy.PluginManager) -> Plugins:
             except Exception as exc:
                 for name in set(registry._entries) - before:  # all or nothing per plugin
                     del registry._entries[name]
-                _warn(plugins, f"afd_bench plugin {module!r} from {package} failed while "
-                               f"registering {kind}s: {type(exc).__name__}: {exc}")
+                _warn(
+                    plugins,
+                    f"afd_bench plugin {module!r} from {package} failed while "
+                    f"registering {kind}s: {type(exc).__name__}: {exc}",
+                )
             finally:
                 registry._origin = None
     return plugins
@@ -224,8 +237,9 @@ _DEFAULT: Plugins | None = None
 _EXTRA: tuple[Any, ...] = ()
 
 
-def load_plugins(refresh: bool = False, load_entry_points: bool | None = None,
-                 extra: Any = None) -> Plugins:
+def load_plugins(
+    refresh: bool = False, load_entry_points: bool | None = None, extra: Any = None
+) -> Plugins:
     """Return the process-wide plugin set, building it on first use (or when ``refresh``).
 
     Args:
@@ -280,8 +294,7 @@ def resolve(kind: str, name: str) -> tuple[Any, Callable[..., Any] | None, str |
     cls = registry.get(prefix)  # an unknown prefix: the error names it, with a close match
     factory = getattr(cls, "from_spec", None)
     if factory is None:
-        raise InputError(f"{kind} {prefix!r} does not take an argument after ':' "
-                         f"(got {name!r})")
+        raise InputError(f"{kind} {prefix!r} does not take an argument after ':' (got {name!r})")
     return cls, factory, argument
 
 
@@ -293,9 +306,11 @@ def parameters(target: Any) -> dict[str, inspect.Parameter] | None:
         return None
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()):
         return None
-    return {n: p for n, p in sig.parameters.items()
-            if p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD,
-                          inspect.Parameter.KEYWORD_ONLY)}
+    return {
+        n: p
+        for n, p in sig.parameters.items()
+        if p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    }
 
 
 def accepted_parameters(kind: str, name: str) -> dict[str, inspect.Parameter] | None:
@@ -320,9 +335,11 @@ def check_params(kind: str, name: str, params: dict[str, Any]) -> None:
     for key in params:
         if key not in known:
             valid = ", ".join(known) if known else "(none)"
-            raise InputError(f"bad parameters for {kind} {name!r}: it has no parameter "
-                             f"{key!r}{did_you_mean(key, known) or '.'} Its parameters: "
-                             f"{valid}.")
+            raise InputError(
+                f"bad parameters for {kind} {name!r}: it has no parameter "
+                f"{key!r}{did_you_mean(key, known) or '.'} Its parameters: "
+                f"{valid}."
+            )
 
 
 def build(kind: str, name: str, params: dict[str, Any] | None = None) -> Any:
@@ -341,15 +358,16 @@ def build(kind: str, name: str, params: dict[str, Any] | None = None) -> Any:
         if unexpected and unexpected.group(1) in params and factory is not None:
             known = parameters(cls) or {}  # from_spec passed it on to the class
             if unexpected.group(1) not in known:
-                raise InputError(f"bad parameters for {kind} {name!r}: it has no parameter "
-                                 f"{unexpected.group(1)!r}"
-                                 f"{did_you_mean(unexpected.group(1), known) or '.'} Its "
-                                 f"parameters: {', '.join(known) or '(none)'}.") from exc
+                raise InputError(
+                    f"bad parameters for {kind} {name!r}: it has no parameter "
+                    f"{unexpected.group(1)!r}"
+                    f"{did_you_mean(unexpected.group(1), known) or '.'} Its "
+                    f"parameters: {', '.join(known) or '(none)'}."
+                ) from exc
         raise InputError(f"bad parameters for {kind} {name!r}: {exc}") from exc
 
 
-def resolved_params(kind: str, name: str, params: dict[str, Any] | None = None
-                    ) -> dict[str, Any]:
+def resolved_params(kind: str, name: str, params: dict[str, Any] | None = None) -> dict[str, Any]:
     """Every parameter of the plugin ``name`` with ``params`` applied and defaults filled in.
 
     What a result's identity records, so that a changed default is a changed run: the

@@ -44,8 +44,14 @@ class ProgressPrinter:
         clock: seconds, for the elapsed time and the estimate (``time.monotonic``).
     """
 
-    def __init__(self, stream: TextIO, *, still_every: float = 60.0, live: bool | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+    def __init__(
+        self,
+        stream: TextIO,
+        *,
+        still_every: float = 60.0,
+        live: bool | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ):
         self.stream = stream
         self.tty = bool(getattr(stream, "isatty", lambda: False)()) if live is None else live
         self.still_every = still_every
@@ -70,10 +76,11 @@ class ProgressPrinter:
             self.began = self.clock()
             self.flight, self.episodes, self.durations = {}, {}, []
             stale = event.get("stale") or 0
-            self._line(f"{event['total']} runs: {event['skipped']} already done, "
-                       f"{event['todo']} to run"
-                       + (f" ({stale} stale: stored under another identity, recomputed)"
-                          if stale else ""))
+            self._line(
+                f"{event['total']} runs: {event['skipped']} already done, "
+                f"{event['todo']} to run"
+                + (f" ({stale} stale: stored under another identity, recomputed)" if stale else "")
+            )
             if self.tty and self.todo:
                 self._start_live()
         elif kind == "run_start":
@@ -85,8 +92,10 @@ class ProgressPrinter:
             spec = event["spec"]
             self._in_flight([], spec)
             first = spec.run_id not in self.episodes
-            self.episodes = {**self.episodes, spec.run_id: f"episode {event['episodes']}/"
-                                                           f"{event.get('budget', '?')}"}
+            self.episodes = {
+                **self.episodes,
+                spec.run_id: f"episode {event['episodes']}/{event.get('budget', '?')}",
+            }
             if first or self.clock() - self._drawn >= 0.25:  # else the 2 Hz refresh shows it
                 self._refresh()
         elif kind == "run_done":
@@ -126,8 +135,10 @@ class ProgressPrinter:
         self.episodes = {k: v for k, v in self.episodes.items() if k != run_id}
         self.done = event["done"]
         self.position = event["done"] + event["skipped"]
-        self._line(f"[{self.position}/{self.total}] {result.status:<7} "
-                   f"{describe(result.spec)}: {_outcome(result)}")
+        self._line(
+            f"[{self.position}/{self.total}] {result.status:<7} "
+            f"{describe(result.spec)}: {_outcome(result)}"
+        )
         if self.position >= self.total:
             self._stop_live()
 
@@ -140,16 +151,20 @@ class ProgressPrinter:
         t = self.clock()
         flight = list(self.flight.values())
         left = self.time_left(t)
-        parts = [f"{self.position}/{self.total} done", f"{_duration(t - self.began)} elapsed",
-                 "time left unknown yet" if left is None else f"about {_duration(left)} left"]
+        parts = [
+            f"{self.position}/{self.total} done",
+            f"{_duration(t - self.began)} elapsed",
+            "time left unknown yet" if left is None else f"about {_duration(left)} left",
+        ]
         if flight:
             shown = []
             for spec, _ in flight[:names]:
                 episode = self.episodes.get(spec.run_id)
                 shown.append(describe(spec) + (f" ({episode})" if episode else ""))
             more = len(flight) - len(shown)
-            parts.append(f"{len(flight)} running: {', '.join(shown)}"
-                         + (f" and {more} more" if more else ""))
+            parts.append(
+                f"{len(flight)} running: {', '.join(shown)}" + (f" and {more} more" if more else "")
+            )
         elif self.position < self.total:
             parts.append("starting")
         return " | ".join(parts)
@@ -182,11 +197,17 @@ class ProgressPrinter:
             self._drawn = self.clock()
 
     def _start_live(self) -> None:
-        console = Console(file=self.stream, force_terminal=True, markup=False, emoji=False,
-                          highlight=False)
-        self._live = Live(_StatusLine(self), console=console, transient=True,
-                          refresh_per_second=2, redirect_stdout=False,
-                          redirect_stderr=self.stream is sys.stderr)
+        console = Console(
+            file=self.stream, force_terminal=True, markup=False, emoji=False, highlight=False
+        )
+        self._live = Live(
+            _StatusLine(self),
+            console=console,
+            transient=True,
+            refresh_per_second=2,
+            redirect_stdout=False,
+            redirect_stderr=self.stream is sys.stderr,
+        )
         self._live.start(refresh=True)
         atexit.register(self._stop_live)  # never leave the cursor hidden
 

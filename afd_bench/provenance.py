@@ -75,12 +75,15 @@ class Identities:
     def components(self, spec: RunSpec) -> dict[str, Any]:
         """Everything ``spec``'s numbers depend on, as JSON."""
         plugins = {}
-        for kind, name, params in (("domain", spec.domain, spec.domain_params),
-                                   ("selector", spec.selector, spec.selector_params),
-                                   ("solver", spec.solver, spec.solver_params)):
+        for kind, name, params in (
+            ("domain", spec.domain, spec.domain_params),
+            ("selector", spec.selector, spec.selector_params),
+            ("solver", spec.solver, spec.solver_params),
+        ):
             entry = plugin_entry(kind, name)
             plugins[kind] = {
-                "name": name, "params": self._resolved(kind, name, params),
+                "name": name,
+                "params": self._resolved(kind, name, params),
                 "package": None if entry is None else entry.origin.package,
                 "version": None if entry is None else entry.origin.version,
             }
@@ -89,14 +92,16 @@ class Identities:
         except Exception:
             domain_cls = None
         plugins["domain"]["data_version"] = getattr(domain_cls, "data_version", None)
-        demos: dict[str, Any] = {"set": spec.demos, "episodes": spec.demo_episodes,
-                                 "keep": spec.keep or default_keep(domain_cls),
-                                 "drop_idle": True if spec.drop_idle is None else spec.drop_idle}
+        demos: dict[str, Any] = {
+            "set": spec.demos,
+            "episodes": spec.demo_episodes,
+            "keep": spec.keep or default_keep(domain_cls),
+            "drop_idle": True if spec.drop_idle is None else spec.drop_idle,
+        }
         if looks_like_file(spec.demos):
             demos["sha256"] = file_digest(spec.demos)
         spec_json = json.loads(spec.canonical())
-        return {"spec": spec_json, "plugins": plugins, "demos": demos,
-                "afd_bench": __version__}
+        return {"spec": spec_json, "plugins": plugins, "demos": demos, "afd_bench": __version__}
 
     def of(self, spec: RunSpec) -> str:
         """The identity hash of ``spec``."""
@@ -116,8 +121,16 @@ def identity(spec: RunSpec) -> str:
 def library_versions() -> dict[str, str]:
     """Versions of afd_bench and the libraries its numbers rest on."""
     out = {}
-    for lib in ("afd-bench", "numpy", "scipy", "pandas", "scikit-learn", "mlxtend",
-                "gymnasium", "pluggy"):
+    for lib in (
+        "afd-bench",
+        "numpy",
+        "scipy",
+        "pandas",
+        "scikit-learn",
+        "mlxtend",
+        "gymnasium",
+        "pluggy",
+    ):
         try:
             out[lib] = md.version(lib)
         except md.PackageNotFoundError:
@@ -131,8 +144,13 @@ def git_commit() -> str | None:
     """The git commit of the running afd_bench, when it runs from a checkout."""
     here = Path(__file__).resolve().parent
     try:
-        out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5, check=False)
+        out = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip() or None if out.returncode == 0 else None
@@ -143,11 +161,19 @@ def provenance(spec: RunSpec, identities: Identities | None = None) -> dict[str,
     ids = identities or Identities()
     components = ids.components(spec)
     origins = {}
-    for kind, name in (("domain", spec.domain), ("selector", spec.selector),
-                       ("solver", spec.solver)):
+    for kind, name in (
+        ("domain", spec.domain),
+        ("selector", spec.selector),
+        ("solver", spec.solver),
+    ):
         entry = plugin_entry(kind, name)
         origins[kind] = None if entry is None else entry.origin.to_json()
-    return {"spec": spec.to_json(), "run_id": spec.run_id,
-            "identity": _hash(components),
-            "identity_components": components, "plugins": origins,
-            "versions": library_versions(), "git_commit": git_commit()}
+    return {
+        "spec": spec.to_json(),
+        "run_id": spec.run_id,
+        "identity": _hash(components),
+        "identity_components": components,
+        "plugins": origins,
+        "versions": library_versions(),
+        "git_commit": git_commit(),
+    }

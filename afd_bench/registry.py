@@ -40,8 +40,12 @@ class Entry:
     origin: Origin
 
     def to_json(self) -> dict[str, Any]:
-        return {"kind": self.kind, "name": self.name, "summary": self.summary(),
-                **self.origin.to_json()}
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "summary": self.summary(),
+            **self.origin.to_json(),
+        }
 
     def summary(self) -> str:
         """One line saying what the entry is: a suite's description, else the docstring's."""
@@ -82,7 +86,8 @@ class Registry:
         if name in self._entries:
             other = self._entries[name].origin
             raise DuplicatePluginError(
-                f"two plugins register a {self.kind} named {name!r}: {other} and {origin}")
+                f"two plugins register a {self.kind} named {name!r}: {other} and {origin}"
+            )
         self._entries[name] = Entry(self.kind, name, obj, origin)
         return obj
 

@@ -47,7 +47,8 @@ ALTER TABLE superseded ADD COLUMN superseded_at TEXT;
 #: from schema version 1, which had no identities: its rows are stale until recomputed
 _MIGRATE_1 = "ALTER TABLE runs ADD COLUMN identity TEXT;" + _SUPERSEDED
 
-_SCHEMA = f"""
+_SCHEMA = (
+    f"""
 CREATE TABLE afd_bench_schema (
     version INTEGER NOT NULL,
     created_at TEXT NOT NULL,
@@ -81,11 +82,15 @@ CREATE TABLE runs (
     identity TEXT
 );
 CREATE INDEX runs_status ON runs (status);
-""" + _SUPERSEDED
+"""
+    + _SUPERSEDED
+)
 
-_COLUMNS = ("run_id, experiment, label, domain, demos, selector, solver, seed, scale, status, "
-            "error, spec, metrics, selected_features, selector_trace, curve, info, provenance, "
-            "started_at, finished_at, identity")
+_COLUMNS = (
+    "run_id, experiment, label, domain, demos, selector, solver, seed, scale, status, "
+    "error, spec, metrics, selected_features, selector_trace, curve, info, provenance, "
+    "started_at, finished_at, identity"
+)
 
 
 def now() -> str:
@@ -117,9 +122,11 @@ class Store:
         self.path = database_path(path)
         exists = self.path.exists() and self.path.stat().st_size > 0
         if not exists and not create:
-            raise InputError(f"{self.path.parent}: no afd-bench results here "
-                             f"(no {self.path.name}); run 'afd-bench compare -o "
-                             f"{self.path.parent}' first")
+            raise InputError(
+                f"{self.path.parent}: no afd-bench results here "
+                f"(no {self.path.name}); run 'afd-bench compare -o "
+                f"{self.path.parent}' first"
+            )
         if not exists:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
@@ -135,14 +142,19 @@ class Store:
     def _open(self, exists: bool) -> None:
         conn = self._conn
         try:
-            tables = {r[0] for r in conn.execute(
-                "SELECT name FROM sqlite_master WHERE type = 'table'")}
+            tables = {
+                r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+            }
         except sqlite3.DatabaseError as exc:
-            raise StoreError(f"{self.path}: not an afd-bench results database ({exc}); "
-                             "move it away or choose another output folder") from None
+            raise StoreError(
+                f"{self.path}: not an afd-bench results database ({exc}); "
+                "move it away or choose another output folder"
+            ) from None
         if exists and "afd_bench_schema" not in tables:
-            raise StoreError(f"{self.path}: this SQLite database is not an afd-bench results "
-                             "database; move it away or choose another output folder")
+            raise StoreError(
+                f"{self.path}: this SQLite database is not an afd-bench results "
+                "database; move it away or choose another output folder"
+            )
         try:
             conn.execute("PRAGMA journal_mode=WAL")
             conn.execute("PRAGMA synchronous=NORMAL")
@@ -151,8 +163,10 @@ class Store:
                     for statement in _SCHEMA.split(";"):
                         if statement.strip():
                             conn.execute(statement)
-                    conn.execute("INSERT INTO afd_bench_schema VALUES (?, ?, ?)",
-                                 (SCHEMA_VERSION, now(), f"afd-bench {__version__}"))
+                    conn.execute(
+                        "INSERT INTO afd_bench_schema VALUES (?, ?, ?)",
+                        (SCHEMA_VERSION, now(), f"afd-bench {__version__}"),
+                    )
             row = conn.execute("SELECT version, created_by FROM afd_bench_schema").fetchone()
             if row is not None and row[0] == 1:
                 with self._transaction():
@@ -162,39 +176,63 @@ class Store:
                     conn.execute("UPDATE afd_bench_schema SET version = ?", (SCHEMA_VERSION,))
                 row = conn.execute("SELECT version, created_by FROM afd_bench_schema").fetchone()
         except sqlite3.DatabaseError as exc:
-            raise StoreError(f"{self.path}: damaged results database ({exc}); "
-                             "move it away or choose another output folder") from None
+            raise StoreError(
+                f"{self.path}: damaged results database ({exc}); "
+                "move it away or choose another output folder"
+            ) from None
         if row is None or row[0] != SCHEMA_VERSION:
             found = "no version" if row is None else f"schema version {row[0]} ({row[1]})"
-            raise StoreError(f"{self.path}: results database has {found}; this afd-bench "
-                             f"reads schema version {SCHEMA_VERSION}. Use another output "
-                             "folder, or the afd-bench version that wrote it")
+            raise StoreError(
+                f"{self.path}: results database has {found}; this afd-bench "
+                f"reads schema version {SCHEMA_VERSION}. Use another output "
+                "folder, or the afd-bench version that wrote it"
+            )
 
     def _transaction(self) -> _Transaction:
         return _Transaction(self._conn)
 
     # -- writing ---------------------------------------------------------------------------
-    def put(self, result: Any, started_at: str | None = None,
-            finished_at: str | None = None) -> None:
+    def put(
+        self, result: Any, started_at: str | None = None, finished_at: str | None = None
+    ) -> None:
         """Store ``result`` (a ``RunResult``) in one transaction, replacing an older try."""
         if result.status not in STATUSES:
             raise StoreError(f"run {result.run_id}: unknown status {result.status!r}")
         spec = result.spec
         row = (
-            spec.run_id, spec.experiment, spec.label, spec.domain, spec.demos, spec.selector,
-            spec.solver, int(spec.seed), spec.scale, result.status, result.error,
-            _dumps(spec.to_json()), _dumps(result.metrics), _dumps(list(result.selected_features)),
+            spec.run_id,
+            spec.experiment,
+            spec.label,
+            spec.domain,
+            spec.demos,
+            spec.selector,
+            spec.solver,
+            int(spec.seed),
+            spec.scale,
+            result.status,
+            result.error,
+            _dumps(spec.to_json()),
+            _dumps(result.metrics),
+            _dumps(list(result.selected_features)),
             None if result.selector_trace is None else _dumps(result.selector_trace),
-            _dumps(result.curve), _dumps(result.info), _dumps(result.provenance),
-            started_at, finished_at or now(), (result.provenance or {}).get("identity"),
+            _dumps(result.curve),
+            _dumps(result.info),
+            _dumps(result.provenance),
+            started_at,
+            finished_at or now(),
+            (result.provenance or {}).get("identity"),
         )
         with self._transaction():
             # a finished result made under another identity is kept, not overwritten
             self._conn.execute(
                 f"INSERT INTO superseded SELECT {_COLUMNS}, ? FROM runs WHERE run_id = ? "
-                "AND status = 'ok' AND identity IS NOT ?", (now(), spec.run_id, row[-1]))
-            self._conn.execute(f"INSERT OR REPLACE INTO runs ({_COLUMNS}) VALUES "
-                               f"({', '.join('?' * len(row))})", row)
+                "AND status = 'ok' AND identity IS NOT ?",
+                (now(), spec.run_id, row[-1]),
+            )
+            self._conn.execute(
+                f"INSERT OR REPLACE INTO runs ({_COLUMNS}) VALUES ({', '.join('?' * len(row))})",
+                row,
+            )
 
     def set_meta(self, key: str, value: Any) -> None:
         """Record a JSON value about the whole folder (e.g. the suite that produced it)."""
@@ -218,13 +256,19 @@ class Store:
 
     def identities(self) -> dict[str, tuple[str, str | None]]:
         """``(status, identity)`` of every stored run, by run id (identity None: unknown)."""
-        return {r[0]: (r[1], r[2]) for r in self._conn.execute(
-            "SELECT run_id, status, identity FROM runs")}
+        return {
+            r[0]: (r[1], r[2])
+            for r in self._conn.execute("SELECT run_id, status, identity FROM runs")
+        }
 
     def superseded(self) -> list[Any]:
         """Results replaced by a recomputation under another identity, oldest first."""
-        return [self._result(r[:-1]) for r in self._conn.execute(
-            f"SELECT {_COLUMNS}, superseded_at FROM superseded ORDER BY rowid")]
+        return [
+            self._result(r[:-1])
+            for r in self._conn.execute(
+                f"SELECT {_COLUMNS}, superseded_at FROM superseded ORDER BY rowid"
+            )
+        ]
 
     def statuses(self) -> dict[str, str]:
         """Status of every stored run, by run id."""
@@ -242,8 +286,9 @@ class Store:
 
     def timestamps(self, run_id: str) -> tuple[str | None, str | None]:
         """When the stored run ``run_id`` started and finished (ISO 8601, UTC)."""
-        row = self._conn.execute("SELECT started_at, finished_at FROM runs WHERE run_id = ?",
-                                 (run_id,)).fetchone()
+        row = self._conn.execute(
+            "SELECT started_at, finished_at FROM runs WHERE run_id = ?", (run_id,)
+        ).fetchone()
         return (None, None) if row is None else (row[0], row[1])
 
     def __len__(self) -> int:
@@ -258,15 +303,22 @@ class Store:
         try:
             spec = RunSpec.from_json(json.loads(r["spec"]))
         except TypeError as exc:
-            raise StoreError(f"{self.path}: run {r['run_id']} has a spec this afd-bench "
-                             f"cannot read ({exc})") from None
+            raise StoreError(
+                f"{self.path}: run {r['run_id']} has a spec this afd-bench cannot read ({exc})"
+            ) from None
         return RunResult(
-            spec=spec, status=r["status"], error=r["error"], metrics=json.loads(r["metrics"]),
+            spec=spec,
+            status=r["status"],
+            error=r["error"],
+            metrics=json.loads(r["metrics"]),
             selected_features=json.loads(r["selected_features"]),
-            selector_trace=(None if r["selector_trace"] is None
-                            else json.loads(r["selector_trace"])),
-            curve=json.loads(r["curve"]), info=json.loads(r["info"]),
-            provenance=json.loads(r["provenance"]))
+            selector_trace=(
+                None if r["selector_trace"] is None else json.loads(r["selector_trace"])
+            ),
+            curve=json.loads(r["curve"]),
+            info=json.loads(r["info"]),
+            provenance=json.loads(r["provenance"]),
+        )
 
     # -- life cycle ------------------------------------------------------------------------
     def close(self) -> None:

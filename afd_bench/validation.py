@@ -19,8 +19,7 @@ def is_integer(value: Any) -> TypeGuard[int | np.integer]:
 
 def is_number(value: Any) -> bool:
     """Whether ``value`` is a real number: int, float or numpy's (booleans are not)."""
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool)
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
 
 
 def rank_codes(X: np.ndarray, dtype: Any = np.int64) -> np.ndarray:

@@ -54,10 +54,13 @@ def main() -> None:
         demos = resolve_demos(spec, _make_factory(spec)())
         X, y, groups = demos.X, demos.y, demos.episode_ids
         (acc_cart, fit_cart), (acc_c45, fit_c45) = (
-            cross_validate(MODELS[name], X, y, groups, args.repeats) for name in ("cart", "c45"))
-        print(f"seed {seed}: {len(y)} samples; CV accuracy CART {acc_cart:.4f}, "
-              f"C4.5 {acc_c45:.4f} ({100 * (acc_c45 - acc_cart):+.2f} points); "
-              f"fit time C4.5 / CART = {fit_c45 / fit_cart:.2f}")
+            cross_validate(MODELS[name], X, y, groups, args.repeats) for name in ("cart", "c45")
+        )
+        print(
+            f"seed {seed}: {len(y)} samples; CV accuracy CART {acc_cart:.4f}, "
+            f"C4.5 {acc_c45:.4f} ({100 * (acc_c45 - acc_cart):+.2f} points); "
+            f"fit time C4.5 / CART = {fit_c45 / fit_cart:.2f}"
+        )
 
 
 if __name__ == "__main__":

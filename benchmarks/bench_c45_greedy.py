@@ -36,8 +36,9 @@ from afd_bench.selectors.c45_greedy import C45Greedy  # noqa: E402
 KEY = (17, 58, 121, 190, 263)
 
 
-def make_table(n_rows=17_000, n_features=306, n_values=5, n_teachers=14, n_episodes=460,
-               n_actions=5, seed=0):
+def make_table(
+    n_rows=17_000, n_features=306, n_values=5, n_teachers=14, n_episodes=460, n_actions=5, seed=0
+):
     """The synthetic demonstrations: X, actions, teacher and episode of each sample."""
     rng = np.random.default_rng(seed)
     lengths = rng.multinomial(n_rows - 5 * n_episodes, np.ones(n_episodes) / n_episodes) + 5
@@ -75,9 +76,13 @@ def time_peer_step(X, y, n_jobs):
     from mlxtend.feature_selection import SequentialFeatureSelector
     from sklearn.tree import DecisionTreeClassifier
 
-    sfs = SequentialFeatureSelector(DecisionTreeClassifier(criterion="entropy", random_state=0),
-                                    k_features=X.shape[1] - 1, forward=False, cv=10,
-                                    n_jobs=n_jobs)
+    sfs = SequentialFeatureSelector(
+        DecisionTreeClassifier(criterion="entropy", random_state=0),
+        k_features=X.shape[1] - 1,
+        forward=False,
+        cv=10,
+        n_jobs=n_jobs,
+    )
     t0 = time.perf_counter()
     sfs.fit(X, y)
     return time.perf_counter() - t0
@@ -88,37 +93,55 @@ def time_one_candidate(X, y):
     from sklearn.tree import DecisionTreeClassifier
 
     t0 = time.perf_counter()
-    cross_val_score(DecisionTreeClassifier(criterion="entropy", random_state=0), X[:, 1:], y,
-                    cv=10)
+    cross_val_score(DecisionTreeClassifier(criterion="entropy", random_state=0), X[:, 1:], y, cv=10)
     return time.perf_counter() - t0
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--peer-features", type=int, default=40,
-                    help="columns for the measured mlxtend step (306: no extrapolation)")
-    ap.add_argument("--plain-features", type=int, default=0,
-                    help="also compare fast=False with fast=True at this width (0: skip)")
+    ap.add_argument(
+        "--peer-features",
+        type=int,
+        default=40,
+        help="columns for the measured mlxtend step (306: no extrapolation)",
+    )
+    ap.add_argument(
+        "--plain-features",
+        type=int,
+        default=0,
+        help="also compare fast=False with fast=True at this width (0: skip)",
+    )
     ap.add_argument("--n-jobs", type=int, default=2)
-    ap.add_argument("--skip-candidate", action="store_true",
-                    help="skip the full-width one-candidate measurement (10 fits)")
+    ap.add_argument(
+        "--skip-candidate",
+        action="store_true",
+        help="skip the full-width one-candidate measurement (10 fits)",
+    )
     args = ap.parse_args()
     X, y, teacher, episode = make_table()
     n, p = X.shape
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"table: {n} x {p}, 5 values, {len(np.unique(teacher))} teachers, "
-          f"{len(np.unique(episode))} episodes; key features {list(KEY)}")
-    print(f"machine: {os.cpu_count()} cores, load {load:.1f}, python {platform.python_version()}"
-          f", n_jobs={args.n_jobs}")
+    print(
+        f"table: {n} x {p}, 5 values, {len(np.unique(teacher))} teachers, "
+        f"{len(np.unique(episode))} episodes; key features {list(KEY)}"
+    )
+    print(
+        f"machine: {os.cpu_count()} cores, load {load:.1f}, python {platform.python_version()}"
+        f", n_jobs={args.n_jobs}"
+    )
 
     ours, sel = time_ours(X, y, teacher, episode, args.n_jobs)
     chosen = np.flatnonzero(sel.get_support()).tolist()
     evals = sum(e["evaluations"] for e in sel.trace_)
-    print(f"\n[measured] c45-greedy fast path, no prefilter, {p} features: {ours:.1f} s "
-          f"({len(sel.trace_) - 1} rounds, {evals} node histograms; first round "
-          f"{sel.trace_[0]['seconds']:.1f} s)")
-    print(f"           chose {chosen} (key features: {'yes' if chosen == list(KEY) else 'NO'}); "
-          f"CV accuracy {sel.scores_[-1]:.3f}, majority {sel.accuracy_majority_:.3f}")
+    print(
+        f"\n[measured] c45-greedy fast path, no prefilter, {p} features: {ours:.1f} s "
+        f"({len(sel.trace_) - 1} rounds, {evals} node histograms; first round "
+        f"{sel.trace_[0]['seconds']:.1f} s)"
+    )
+    print(
+        f"           chose {chosen} (key features: {'yes' if chosen == list(KEY) else 'NO'}); "
+        f"CV accuracy {sel.scores_[-1]:.3f}, majority {sel.accuracy_majority_:.3f}"
+    )
 
     width = min(args.peer_features, p)
     Xn, _ = narrow(X, width)
@@ -131,16 +154,19 @@ def main():
         peers["measured"] = step
     if width < p and not args.skip_candidate:
         one = time_one_candidate(X, y)
-        print(f"[measured] one full-width candidate (10 fits on {p - 1} columns, 1 job): "
-              f"{one:.1f} s")
+        print(
+            f"[measured] one full-width candidate (10 fits on {p - 1} columns, 1 job): {one:.1f} s"
+        )
         peers[f"one candidate x {p} / {args.n_jobs} jobs"] = one * p / args.n_jobs
     for how, secs in peers.items():
         kind = "measured" if how == "measured" else "extrapolated"
         print(f"[{kind}] one mlxtend step at {p} features ({how}): {secs:.0f} s")
     print()
     for how, secs in peers.items():
-        print(f"ratio: one mlxtend step [{how}] / our whole elimination = "
-              f"{secs:.0f} s / {ours:.1f} s = {secs / ours:.0f}x")
+        print(
+            f"ratio: one mlxtend step [{how}] / our whole elimination = "
+            f"{secs:.0f} s / {ours:.1f} s = {secs / ours:.0f}x"
+        )
     print("  (the issue measured 924 s for one mlxtend step at 306 features on its machine)")
 
     if args.plain_features:
@@ -148,9 +174,11 @@ def main():
         t_fast, s_fast = time_ours(Xp, y, teacher, episode, args.n_jobs, fast=True)
         t_plain, s_plain = time_ours(Xp, y, teacher, episode, args.n_jobs, fast=False)
         same = np.array_equal(s_fast.get_support(), s_plain.get_support())
-        print(f"\n[measured] at {len(cols)} features: plain {t_plain:.1f} s, fast {t_fast:.1f} s "
-              f"-> {t_plain / t_fast:.0f}x; same subset: {same} "
-              f"({[cols[j] for j in np.flatnonzero(s_fast.get_support())]})")
+        print(
+            f"\n[measured] at {len(cols)} features: plain {t_plain:.1f} s, fast {t_fast:.1f} s "
+            f"-> {t_plain / t_fast:.0f}x; same subset: {same} "
+            f"({[cols[j] for j in np.flatnonzero(s_fast.get_support())]})"
+        )
 
 
 if __name__ == "__main__":

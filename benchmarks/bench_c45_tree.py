@@ -40,8 +40,11 @@ def make_data(n: int, f: int, noise: float = 0.15, seed: int = 0):
     rng = np.random.default_rng(seed)
     X = rng.choice(5, size=(n, f), p=[0.6, 0.1, 0.1, 0.1, 0.1]).astype(np.int64)
     up, left, right, down, ahead = (X[:, k % f] for k in KEY)
-    y = np.where(up == 0, 0, np.where(left == 0, 1, np.where(right == 0, 2,
-                 np.where((down == 0) & (ahead > 2), 3, 4))))
+    y = np.where(
+        up == 0,
+        0,
+        np.where(left == 0, 1, np.where(right == 0, 2, np.where((down == 0) & (ahead > 2), 3, 4))),
+    )
     slips = rng.random(n) < noise
     y[slips] = rng.integers(5, size=int(slips.sum()))
     return X, y
@@ -64,11 +67,14 @@ def weka_jar() -> str | None:
     return jar if Path(jar).exists() else None
 
 
-def write_arff(path: Path, X: np.ndarray, y: np.ndarray, n_values: np.ndarray,
-               n_classes: int) -> Path:
+def write_arff(
+    path: Path, X: np.ndarray, y: np.ndarray, n_values: np.ndarray, n_classes: int
+) -> Path:
     lines = ["@relation bench"]
-    lines += [f"@attribute f{j} {{{','.join(str(v) for v in range(n_values[j]))}}}"
-              for j in range(X.shape[1])]
+    lines += [
+        f"@attribute f{j} {{{','.join(str(v) for v in range(n_values[j]))}}}"
+        for j in range(X.shape[1])
+    ]
     lines += ["@attribute class {" + ",".join(str(c) for c in range(n_classes)) + "}", "@data"]
     lines += [",".join(row) for row in np.column_stack([X, y]).astype(str)]
     path.write_text("\n".join(lines) + "\n")
@@ -78,8 +84,9 @@ def write_arff(path: Path, X: np.ndarray, y: np.ndarray, n_values: np.ndarray,
 def run_j48(jar: str, train: Path, test: Path, options: list[str]):
     """J48's predictions on ``test``, its (leaves, size) and its reported build time."""
     base = ["java", "-Xmx3g", "-cp", jar, "weka.classifiers.trees.J48", *options, "-t", str(train)]
-    out = subprocess.run([*base, "-T", str(test), "-p", "0"], capture_output=True, text=True,
-                         check=True).stdout
+    out = subprocess.run(
+        [*base, "-T", str(test), "-p", "0"], capture_output=True, text=True, check=True
+    ).stdout
     preds = [int(m.group(1)) for m in re.finditer(r"^\s*\d+\s+\d+:\S+\s+\d+:(\d+)", out, re.M)]
     info = subprocess.run([*base, "-no-cv"], capture_output=True, text=True, check=True).stdout
     leaves = int(re.search(r"Number of Leaves\s*:\s*(\d+)", info).group(1))
@@ -97,19 +104,24 @@ def weka_section(X: np.ndarray, y: np.ndarray) -> None:
     n_values, n_classes = X.max(axis=0) + 1, int(y.max()) + 1
     with tempfile.TemporaryDirectory() as tmp:
         train = write_arff(Path(tmp) / "train.arff", X[:cut], y[:cut], n_values, n_classes)
-        test = write_arff(Path(tmp) / "test.arff", X[cut:], np.zeros(len(y) - cut, int),
-                          n_values, n_classes)
-        for label, options, raising in (("J48 -C 0.25 -M 2", [], True),
-                                        ("J48 -C 0.25 -M 2 -S", ["-S"], False)):
+        test = write_arff(
+            Path(tmp) / "test.arff", X[cut:], np.zeros(len(y) - cut, int), n_values, n_classes
+        )
+        for label, options, raising in (
+            ("J48 -C 0.25 -M 2", [], True),
+            ("J48 -C 0.25 -M 2 -S", ["-S"], False),
+        ):
             preds, size, built = run_j48(jar, train, test, ["-C", "0.25", "-M", "2", *options])
             t0 = time.perf_counter()
             ours = C45Classifier(subtree_raising=raising).fit(X[:cut], y[:cut])
             fit = time.perf_counter() - t0
             agree = float(np.mean(preds == ours.predict(X[cut:])))
             mine = (ours.get_n_leaves(), len(ours.feature_))
-            print(f"WEKA {label:22s} leaves/size {size}, built in {built:.2f} s | ours "
-                  f"{mine} in {fit:.2f} s | same size: {size == mine}, held-out predictions "
-                  f"equal on {100 * agree:.2f}% of {len(y) - cut} rows")
+            print(
+                f"WEKA {label:22s} leaves/size {size}, built in {built:.2f} s | ours "
+                f"{mine} in {fit:.2f} s | same size: {size == mine}, held-out predictions "
+                f"equal on {100 * agree:.2f}% of {len(y) - cut} rows"
+            )
 
 
 def main() -> None:
@@ -126,8 +138,10 @@ def main() -> None:
         'C45Classifier(variant="c4.5")': C45Classifier(variant="c4.5"),
         ref: DecisionTreeClassifier(criterion="entropy", random_state=0),
     }
-    print(f"{args.samples} samples x {args.features} features, 5 values, 5 classes, "
-          f"15% label noise; fit time best of {args.repeats}")
+    print(
+        f"{args.samples} samples x {args.features} features, 5 values, 5 classes, "
+        f"15% label noise; fit time best of {args.repeats}"
+    )
     fit, one = {}, {}
     rows = X[:2000]
     for name, model in models.items():
@@ -135,19 +149,28 @@ def main() -> None:
         if hasattr(model, "predict_one"):
             one[name] = best_of(lambda m=model: [m.predict_one(r) for r in rows], 1) / len(rows)
         else:
-            one[name] = best_of(lambda m=model: [m.predict(r[None, :]) for r in rows[:200]],
-                                1) / 200
-        print(f"{name:38s} fit {fit[name]:6.2f} s  leaves {model.get_n_leaves():5d}  depth "
-              f"{model.get_depth():3d}  one-row predict {one[name] * 1e6:7.1f} us")
+            one[name] = (
+                best_of(lambda m=model: [m.predict(r[None, :]) for r in rows[:200]], 1) / 200
+            )
+        print(
+            f"{name:38s} fit {fit[name]:6.2f} s  leaves {model.get_n_leaves():5d}  depth "
+            f"{model.get_depth():3d}  one-row predict {one[name] * 1e6:7.1f} us"
+        )
     cv = StratifiedKFold(5, shuffle=True, random_state=0)
-    acc = {name: float(cross_val_score(models[name], X, y, cv=cv).mean())
-           for name in ("C45Classifier()", ref)}
+    acc = {
+        name: float(cross_val_score(models[name], X, y, cv=cv).mean())
+        for name in ("C45Classifier()", ref)
+    }
     for name in models:
         if name != ref:
-            print(f"{name}: fit time ratio {fit[name] / fit[ref]:.2f} (goal <= 5), one-row "
-                  f"predict ratio {one[name] / one[ref]:.3f}")
-    print(f"5-fold accuracy: C45Classifier() {acc['C45Classifier()']:.4f}, CART {acc[ref]:.4f}, "
-          f"difference {100 * (acc['C45Classifier()'] - acc[ref]):+.2f} points (goal >= -1)")
+            print(
+                f"{name}: fit time ratio {fit[name] / fit[ref]:.2f} (goal <= 5), one-row "
+                f"predict ratio {one[name] / one[ref]:.3f}"
+            )
+    print(
+        f"5-fold accuracy: C45Classifier() {acc['C45Classifier()']:.4f}, CART {acc[ref]:.4f}, "
+        f"difference {100 * (acc['C45Classifier()'] - acc[ref]):+.2f} points (goal >= -1)"
+    )
     weka_section(X, y)
 
 

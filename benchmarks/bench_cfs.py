@@ -52,6 +52,7 @@ def subset_of(sel) -> list[int]:
 
 # --- skfeature ------------------------------------------------------------------------------
 
+
 def plain_su_column(X, a, card):
     """Plain symmetric uncertainty (no WEKA conventions) of codes ``a`` with every column."""
     n = len(a)
@@ -121,47 +122,59 @@ def skfeature_section(X, y, rows, width, full_label):
         t, _ = best_of(lambda: [su_calculation(a, b) for _ in range(10)], repeat=2)
         return t / 10
 
-    print(f"skfeature cfs, subsample {rows} x {width} (features {lo}..{lo + width - 1}): "
-          f"{sk_sub:.2f} s measured; {calls_sub} SU calls; time model predicts "
-          f"{calls_sub * per_call(rows):.2f} s")
-    print(f"  its subset (in order added) {[int(window[i]) for i in real if i >= 0]}; replay "
-          f"with our SU gives the same: {replay_sub == real}; our cfs on the subsample: "
-          f"{[int(window[i]) for i in subset_of(ours_sub)]}")
+    print(
+        f"skfeature cfs, subsample {rows} x {width} (features {lo}..{lo + width - 1}): "
+        f"{sk_sub:.2f} s measured; {calls_sub} SU calls; time model predicts "
+        f"{calls_sub * per_call(rows):.2f} s"
+    )
+    print(
+        f"  its subset (in order added) {[int(window[i]) for i in real if i >= 0]}; replay "
+        f"with our SU gives the same: {replay_sub == real}; our cfs on the subsample: "
+        f"{[int(window[i]) for i in subset_of(ours_sub)]}"
+    )
     full_call = per_call(X.shape[0])
     F, M, calls = replay_skfeature(X, y)
     best = F[: int(np.argmax(M)) + 1]
     est = calls * full_call
-    print(f"skfeature cfs, {full_label}: {est:.0f} s EXTRAPOLATED ({calls} SU calls x "
-          f"{full_call * 1000:.1f} ms measured per call); the issue measured "
-          f"{ISSUE['skfeature_cfs']} s")
+    print(
+        f"skfeature cfs, {full_label}: {est:.0f} s EXTRAPOLATED ({calls} SU calls x "
+        f"{full_call * 1000:.1f} ms measured per call); the issue measured "
+        f"{ISSUE['skfeature_cfs']} s"
+    )
     print(f"  its subset (replayed): {sorted(F)}; best-merit prefix: {sorted(best)}")
     return est, sorted(F), sorted(best)
 
 
 # --- WEKA -----------------------------------------------------------------------------------
 
+
 def weka_section(jar, X, y, groups, ours_cfs, ours_vote, tmp: Path):
     _, _, jvm = run_weka(jar, write_arff(tmp / "tiny.arff", X[:20, :3], y[:20]))
     arff = write_arff(tmp / "all.arff", X, y)
     subset, merit, seconds = run_weka(jar, arff)
     match = subset == subset_of(ours_cfs)
-    print(f"WEKA cfs, all teachers: {seconds:.2f} s measured (JVM start + tiny run "
-          f"{jvm:.2f} s); merit {merit}; same subset as ours: {match}")
+    print(
+        f"WEKA cfs, all teachers: {seconds:.2f} s measured (JVM start + tiny run "
+        f"{jvm:.2f} s); merit {merit}; same subset as ours: {match}"
+    )
     if not match:
         print(f"  WEKA {subset}\n  ours {subset_of(ours_cfs)}")
     total, same, votes = 0.0, 0, np.zeros(X.shape[1], dtype=int)
     teachers = ours_vote.trace_["teachers"]
     for run in teachers:
         rows = groups == run["teacher"]
-        w_subset, _, sec = run_weka(jar, write_arff(tmp / f"t{run['teacher']}.arff",
-                                                    X[rows], y[rows]))
+        w_subset, _, sec = run_weka(
+            jar, write_arff(tmp / f"t{run['teacher']}.arff", X[rows], y[rows])
+        )
         total += sec
         same += w_subset == run["subset"]
         votes[w_subset] += 1
     w_voted = np.flatnonzero(votes >= ours_vote.trace_["required_votes"]).tolist()
-    print(f"WEKA cfs on each of {len(teachers)} teachers: {total:.2f} s measured "
-          f"({len(teachers)} JVM starts); same per-teacher subsets: {same}/{len(teachers)}; "
-          f"voted subset from WEKA's runs equals ours: {w_voted == subset_of(ours_vote)}")
+    print(
+        f"WEKA cfs on each of {len(teachers)} teachers: {total:.2f} s measured "
+        f"({len(teachers)} JVM starts); same per-teacher subsets: {same}/{len(teachers)}; "
+        f"voted subset from WEKA's runs equals ours: {w_voted == subset_of(ours_vote)}"
+    )
     return seconds, total, match and same == len(teachers)
 
 
@@ -169,9 +182,14 @@ def weka_tables(jar, tmp: Path, quick: bool):
     """Compare subsets on smaller synthetic tables, with and without the extra pass."""
     cases = []
     for seed in (1, 2, 3) if quick else (1, 2, 3, 4, 5, 6):
-        X, y, _ = frogger_like(n_teachers=2, samples_per_teacher=400 + 100 * seed, rows=6,
-                               cols=7, seed=seed, key=(3 * 7 + 3, 3 * 7 + 5, 2 * 7 + 3,
-                                                       2 * 7 + 4, 2 * 7 + 5))
+        X, y, _ = frogger_like(
+            n_teachers=2,
+            samples_per_teacher=400 + 100 * seed,
+            rows=6,
+            cols=7,
+            seed=seed,
+            key=(3 * 7 + 3, 3 * 7 + 5, 2 * 7 + 3, 2 * 7 + 4, 2 * 7 + 5),
+        )
         X = np.column_stack([X, X[:, 3 * 7 + 3]])  # an exact copy of a key feature
         cases.append((f"grid seed {seed}", X, y))
     matches = 0
@@ -183,9 +201,11 @@ def weka_tables(jar, tmp: Path, quick: bool):
                 ours = subset_of(CFS(direction=direction, locally_predictive=lp).fit(X, y))
                 ok = ours == w_subset
                 matches += ok
-                print(f"  {label:<12} {X.shape[0]:>5} x {X.shape[1]:<3} BestFirst {search}"
-                      f"{'' if lp else ' -L':<4} same: {ok}" + ("" if ok else
-                                                                f"  WEKA {w_subset} ours {ours}"))
+                print(
+                    f"  {label:<12} {X.shape[0]:>5} x {X.shape[1]:<3} BestFirst {search}"
+                    f"{'' if lp else ' -L':<4} same: {ok}"
+                    + ("" if ok else f"  WEKA {w_subset} ours {ours}")
+                )
     print(f"WEKA agreement on synthetic tables: {matches}/{4 * len(cases)}")
 
 
@@ -199,31 +219,39 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     X, y, groups = frogger_like()
-    label = f"{X.shape[0]} x {X.shape[1]}, {int(X.max()) + 1} values, " \
-            f"{len(np.unique(groups))} teachers"
+    label = (
+        f"{X.shape[0]} x {X.shape[1]}, {int(X.max()) + 1} values, {len(np.unique(groups))} teachers"
+    )
     print(f"data: Frogger-like synthetic table, {label}\n")
     (t_cfs, c_cfs), ours_cfs = best_of(lambda: CFS().fit(X, y), cpu=True)
     (t_vote, c_vote), ours_vote = best_of(lambda: CFSVoting().fit(X, y, groups=groups), cpu=True)
-    print(f"afd_bench cfs: {t_cfs:.3f} s measured, best of 3 (CPU {c_cfs:.3f} s; goal 0.5 s); "
-          f"{len(subset_of(ours_cfs))} "
-          f"features {subset_of(ours_cfs)}; merit {ours_cfs.merit_:.4f}; "
-          f"{ours_cfs.trace_['n_correlation_columns']} correlation columns computed")
-    print(f"afd_bench cfs-voting: {t_vote:.3f} s measured (CPU {c_vote:.3f} s; goal 2 s); voted "
-          f"{subset_of(ours_vote)} (needs {ours_vote.trace_['required_votes']} votes)")
-    print(f"  ratio to the issue's WEKA 3.6 figures: cfs {ISSUE['weka_cfs'] / t_cfs:.1f}x "
-          f"faster, voting {ISSUE['weka_voting'] / t_vote:.1f}x faster\n")
+    print(
+        f"afd_bench cfs: {t_cfs:.3f} s measured, best of 3 (CPU {c_cfs:.3f} s; goal 0.5 s); "
+        f"{len(subset_of(ours_cfs))} "
+        f"features {subset_of(ours_cfs)}; merit {ours_cfs.merit_:.4f}; "
+        f"{ours_cfs.trace_['n_correlation_columns']} correlation columns computed"
+    )
+    print(
+        f"afd_bench cfs-voting: {t_vote:.3f} s measured (CPU {c_vote:.3f} s; goal 2 s); voted "
+        f"{subset_of(ours_vote)} (needs {ours_vote.trace_['required_votes']} votes)"
+    )
+    print(
+        f"  ratio to the issue's WEKA 3.6 figures: cfs {ISSUE['weka_cfs'] / t_cfs:.1f}x "
+        f"faster, voting {ISSUE['weka_voting'] / t_vote:.1f}x faster\n"
+    )
 
     jar = None if args.no_weka else weka_jar()
     if args.no_weka:
         print("WEKA: skipped (--no-weka)")
     elif jar is None:
-        print("WEKA: not found (needs java and the weka jar, e.g. `apt-get install weka`); "
-              "skipped")
+        print("WEKA: not found (needs java and the weka jar, e.g. `apt-get install weka`); skipped")
     else:
         with tempfile.TemporaryDirectory() as tmp:
             w_cfs, w_vote, _ = weka_section(jar, X, y, groups, ours_cfs, ours_vote, Path(tmp))
-            print(f"  same machine, ours vs the WEKA command: cfs {w_cfs / t_cfs:.1f}x, "
-                  f"voting {w_vote / t_vote:.1f}x")
+            print(
+                f"  same machine, ours vs the WEKA command: cfs {w_cfs / t_cfs:.1f}x, "
+                f"voting {w_vote / t_vote:.1f}x"
+            )
             weka_tables(jar, Path(tmp), args.quick)
     print()
     if args.no_skfeature:
@@ -233,9 +261,11 @@ def main(argv=None) -> int:
         width = args.sk_width or (16 if args.quick else 25)
         got = skfeature_section(X, y, rows, width, label)
         if got:
-            print(f"  ours vs skfeature (extrapolated): {got[0] / t_cfs:.0f}x; its subset equals "
-                  f"ours: {got[1] == subset_of(ours_cfs)}, its best prefix equals ours: "
-                  f"{got[2] == subset_of(ours_cfs)}")
+            print(
+                f"  ours vs skfeature (extrapolated): {got[0] / t_cfs:.0f}x; its subset equals "
+                f"ours: {got[1] == subset_of(ours_cfs)}, its best prefix equals ours: "
+                f"{got[2] == subset_of(ours_cfs)}"
+            )
     return 0
 
 

@@ -29,25 +29,44 @@ def main() -> int:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "results"
-        cmd = [sys.executable, "-m", "afd_bench", "compare", "--domain", args.domain,
-               "--scale", args.scale, "--jobs", str(args.jobs), "-o", str(out)]
+        cmd = [
+            sys.executable,
+            "-m",
+            "afd_bench",
+            "compare",
+            "--domain",
+            args.domain,
+            "--scale",
+            args.scale,
+            "--jobs",
+            str(args.jobs),
+            "-o",
+            str(out),
+        ]
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         wall = time.perf_counter() - t0
-        report = subprocess.run([sys.executable, "-m", "afd_bench", "report", str(out),
-                                 "--format", "json"], capture_output=True, text=True,
-                                check=False)
+        report = subprocess.run(
+            [sys.executable, "-m", "afd_bench", "report", str(out), "--format", "json"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         runs = json.loads(report.stdout) if report.returncode == 0 else []
     status: dict[str, int] = {}
     for r in runs:
         status[r["status"]] = status.get(r["status"], 0) + 1
-    print(f"command      : afd-bench compare --domain {args.domain} --scale {args.scale} "
-          f"--jobs {args.jobs}")
+    print(
+        f"command      : afd-bench compare --domain {args.domain} --scale {args.scale} "
+        f"--jobs {args.jobs}"
+    )
     print(f"exit code    : {proc.returncode}")
     print(f"runs         : {status}")
     print(f"wall seconds : {wall:.1f}")
-    print(f"budget       : {args.budget:.0f} s  -> ratio {wall / args.budget:.2f} "
-          f"({'within' if wall <= args.budget else 'OVER'} budget)")
+    print(
+        f"budget       : {args.budget:.0f} s  -> ratio {wall / args.budget:.2f} "
+        f"({'within' if wall <= args.budget else 'OVER'} budget)"
+    )
     if proc.returncode != 0:
         print(proc.stderr[-2000:], file=sys.stderr)
     return 0 if proc.returncode == 0 and wall <= args.budget else 1

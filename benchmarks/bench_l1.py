@@ -40,18 +40,38 @@ from afd_bench.selectors.scoring import grouped_folds, majority_accuracy, within
 from afd_bench.selectors.sparse_logistic import Design, objective  # noqa: E402
 
 
-def saga_path_select(X, y, groups, episodes, *, tol=0.02, cv=5, n_cs=8, c_range=3.0,
-                     max_iter=300, patience=2, random_state=0):
+def saga_path_select(
+    X,
+    y,
+    groups,
+    episodes,
+    *,
+    tol=0.02,
+    cv=5,
+    n_cs=8,
+    c_range=3.0,
+    max_iter=300,
+    patience=2,
+    random_state=0,
+):
     """The former ``l1._select``: saga warm-started along the path (baseline, unchanged)."""
     p = X.shape[1]
-    enc = OneHotEncoder(categories=[np.arange(int(c) + 1) for c in X.max(axis=0)],
-                        handle_unknown="ignore")
+    enc = OneHotEncoder(
+        categories=[np.arange(int(c) + 1) for c in X.max(axis=0)], handle_unknown="ignore"
+    )
     Z = enc.fit_transform(X).tocsr()
     owner = np.repeat(np.arange(p), [len(c) for c in enc.categories_])
 
     def model(C):
-        return LogisticRegression(C=C, l1_ratio=1.0, solver="saga", max_iter=max_iter,
-                                  tol=1e-3, random_state=random_state, warm_start=True)
+        return LogisticRegression(
+            C=C,
+            l1_ratio=1.0,
+            solver="saga",
+            max_iter=max_iter,
+            tol=1e-3,
+            random_state=random_state,
+            warm_start=True,
+        )
 
     def kept_of(coef):
         mask = np.zeros(p, dtype=bool)
@@ -83,9 +103,16 @@ def saga_path_select(X, y, groups, episodes, *, tol=0.02, cv=5, n_cs=8, c_range=
             full.set_params(C=C)
             full.fit(Z, y)
             kept = kept_of(full.coef_)
-            path.append({"C": float(C), "accuracy": hits / len(y), "n_kept": int(kept.sum()),
-                         "kept": np.flatnonzero(kept).tolist(),
-                         "coef": full.coef_.copy(), "intercept": full.intercept_.copy()})
+            path.append(
+                {
+                    "C": float(C),
+                    "accuracy": hits / len(y),
+                    "n_kept": int(kept.sum()),
+                    "kept": np.flatnonzero(kept).tolist(),
+                    "coef": full.coef_.copy(),
+                    "intercept": full.intercept_.copy(),
+                }
+            )
             if plateaued(path, base):
                 break
     best_gain = max(e["accuracy"] for e in path) - base
@@ -108,29 +135,39 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="first 3 episodes of each teacher")
     args = ap.parse_args()
     env = build("domain", "frogger", {})
-    spec = RunSpec(domain="frogger", selector="all", solver="teacher",
-                   demos="first:3" if args.quick else "all", seed=args.seed)
+    spec = RunSpec(
+        domain="frogger",
+        selector="all",
+        solver="teacher",
+        demos="first:3" if args.quick else "all",
+        seed=args.seed,
+    )
     start = time.perf_counter()
     d = resolve_demos(spec, env)
-    print(f"demos ({spec.demos}, seed {args.seed}): {d.X.shape[0]} samples x {d.X.shape[1]} "
-          f"features, {len(np.unique(d.y))} actions, {len(np.unique(d.teachers))} teachers; "
-          f"recorded in {time.perf_counter() - start:.1f} s")
+    print(
+        f"demos ({spec.demos}, seed {args.seed}): {d.X.shape[0]} samples x {d.X.shape[1]} "
+        f"features, {len(np.unique(d.y))} actions, {len(np.unique(d.teachers))} teachers; "
+        f"recorded in {time.perf_counter() - start:.1f} s"
+    )
     X, y, groups, episodes = d.X, d.y, d.teachers, d.episode_ids
     names = list(d.feature_names)
     key = list(env.key_features)
 
     new_wall, new_cpu, sel = timed(
-        lambda: build("selector", "l1", {}).fit(X, y, groups=groups, episodes=episodes))
-    old_wall, old_cpu, (old_mask, old) = timed(
-        lambda: saga_path_select(X, y, groups, episodes))
+        lambda: build("selector", "l1", {}).fit(X, y, groups=groups, episodes=episodes)
+    )
+    old_wall, old_cpu, (old_mask, old) = timed(lambda: saga_path_select(X, y, groups, episodes))
 
     print(f"\n{'':6} {'wall s':>8} {'cpu s':>8} {'chosen C':>10} {'kept':>5}  key cells kept")
     for label, wall, cpu, C, mask in (
-            ("new", new_wall, new_cpu, sel.C_, sel.get_support()),
-            ("old", old_wall, old_cpu, old["chosen_C"], old_mask)):
+        ("new", new_wall, new_cpu, sel.C_, sel.get_support()),
+        ("old", old_wall, old_cpu, old["chosen_C"], old_mask),
+    ):
         kept = [names[i] for i in np.flatnonzero(mask)]
-        print(f"{label:6} {wall:8.1f} {cpu:8.1f} {C:10.5f} {len(kept):5d}  "
-              f"{sum(k in kept for k in key)}/{len(key)} {[k for k in key if k in kept]}")
+        print(
+            f"{label:6} {wall:8.1f} {cpu:8.1f} {C:10.5f} {len(kept):5d}  "
+            f"{sum(k in kept for k in key)}/{len(key)} {[k for k in key if k in kept]}"
+        )
     print(f"old / new: wall {old_wall / new_wall:.1f}x, cpu {old_cpu / new_cpu:.1f}x")
 
     for label, trace in (("new", sel.trace_), ("old", old)):
@@ -140,18 +177,23 @@ def main() -> None:
             print(f"  C={e['C']:.5f}  accuracy={e['accuracy']:.4f}  kept={e['n_kept']}{mark}")
     new_kept = set(np.flatnonzero(sel.get_support()))
     old_kept = set(np.flatnonzero(old_mask))
-    print(f"\nkept by both {len(new_kept & old_kept)}, only new "
-          f"{sorted(names[i] for i in new_kept - old_kept)}, only old "
-          f"{sorted(names[i] for i in old_kept - new_kept)}")
+    print(
+        f"\nkept by both {len(new_kept & old_kept)}, only new "
+        f"{sorted(names[i] for i in new_kept - old_kept)}, only old "
+        f"{sorted(names[i] for i in old_kept - new_kept)}"
+    )
 
     # objective of both full-data fits at the new chosen C, if the old path has it too
     codes = np.unique(y, return_inverse=True)[1]
     data = Design(old["Z"], codes, len(np.unique(y)))
     entry = next((e for e in old["path"] if np.isclose(e["C"], sel.C_, rtol=1e-12)), None)
     if entry is not None:
-        print(f"objective at C={sel.C_:.5f} (lower is better): new "
-              f"{objective(data, sel.C_, sel.coef_.T, sel.intercept_):.3f}, old saga "
-              f"{objective(data, sel.C_, entry['coef'].T, entry['intercept']):.3f}")
+        print(
+            f"objective at C={sel.C_:.5f} (lower is better): new "
+            f"{objective(data, sel.C_, sel.coef_.T, sel.intercept_):.3f}, old saga "
+            f"{objective(data, sel.C_, entry['coef'].T, entry['intercept']):.3f}"
+        )
+
 
 if __name__ == "__main__":
     main()

@@ -70,8 +70,9 @@ print(json.dumps({"peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss 
 
 
 def child(code: str, *args: str) -> dict:
-    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                         check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, check=True
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -84,19 +85,29 @@ def main() -> int:
     floor = child(FLOOR)
     ours = child(RUN, str(args.steps), args.solver)
     naive = child(NAIVE, str(int(ours["policy_size"] * 0.999)))
-    print(f"raw-state {args.solver} on Frogger, {ours['steps']:,} steps "
-          f"({ours['seconds']:.0f} s): status {ours['status']}")
-    print(f"  success (greedy, 500 games) : {100 * ours['success']:.2f}%  "
-          f"(best evaluation {100 * ours['best_success']:.2f}%; paper: <0.2%)")
-    print(f"  policy size                 : {ours['policy_size']:,} values; "
-          f"{ours['slope']:.3f} new per step, linear fit R^2 = {ours['r2']:.4f}")
-    print(f"  peak memory (process)       : {ours['peak_mb']:.0f} MB  "
-          f"(goal <= {args.goal_mb:.0f} MB -> ratio {ours['peak_mb'] / args.goal_mb:.2f}; "
-          f"paper: 19 GB)")
+    print(
+        f"raw-state {args.solver} on Frogger, {ours['steps']:,} steps "
+        f"({ours['seconds']:.0f} s): status {ours['status']}"
+    )
+    print(
+        f"  success (greedy, 500 games) : {100 * ours['success']:.2f}%  "
+        f"(best evaluation {100 * ours['best_success']:.2f}%; paper: <0.2%)"
+    )
+    print(
+        f"  policy size                 : {ours['policy_size']:,} values; "
+        f"{ours['slope']:.3f} new per step, linear fit R^2 = {ours['r2']:.4f}"
+    )
+    print(
+        f"  peak memory (process)       : {ours['peak_mb']:.0f} MB  "
+        f"(goal <= {args.goal_mb:.0f} MB -> ratio {ours['peak_mb'] / args.goal_mb:.2f}; "
+        f"paper: 19 GB)"
+    )
     print(f"  import floor                : {floor['peak_mb']:.0f} MB")
     share = (ours["peak_mb"] - floor["peak_mb"]) / max(naive["peak_mb"] - floor["peak_mb"], 1)
-    print(f"  naive dict of tuples        : {naive['peak_mb']:.0f} MB for {naive['states']:,} "
-          f"states -> ours uses {share:.2f}x its table memory")
+    print(
+        f"  naive dict of tuples        : {naive['peak_mb']:.0f} MB for {naive['states']:,} "
+        f"states -> ours uses {share:.2f}x its table memory"
+    )
     return 0 if ours["peak_mb"] <= args.goal_mb else 1
 
 

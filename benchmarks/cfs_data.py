@@ -20,8 +20,15 @@ import numpy as np
 KEY_CELLS = (8 * 18 + 8, 8 * 18 + 10, 7 * 18 + 8, 7 * 18 + 9, 7 * 18 + 10)
 
 
-def frogger_like(n_teachers: int = 14, samples_per_teacher: int = 1230, rows: int = 17,
-                 cols: int = 18, n_values: int = 5, seed: int = 0, key=KEY_CELLS):
+def frogger_like(
+    n_teachers: int = 14,
+    samples_per_teacher: int = 1230,
+    rows: int = 17,
+    cols: int = 18,
+    n_values: int = 5,
+    seed: int = 0,
+    key=KEY_CELLS,
+):
     """Return ``X`` (samples x rows*cols codes), ``y`` (5 actions) and ``groups`` (teacher)."""
     rng = np.random.default_rng(seed)
     n = n_teachers * samples_per_teacher
@@ -72,24 +79,38 @@ def weka_jar() -> str | None:
     return candidate if Path(candidate).exists() else None
 
 
-def weka_command(jar: str, arff: Path, search: str = "-D 1 -N 5",
-                 locally_predictive: bool = True) -> list[str]:
-    cmd = ["java", "-cp", jar, "weka.attributeSelection.CfsSubsetEval",
-           "-s", f"weka.attributeSelection.BestFirst {search}", "-i", str(arff)]
+def weka_command(
+    jar: str, arff: Path, search: str = "-D 1 -N 5", locally_predictive: bool = True
+) -> list[str]:
+    cmd = [
+        "java",
+        "-cp",
+        jar,
+        "weka.attributeSelection.CfsSubsetEval",
+        "-s",
+        f"weka.attributeSelection.BestFirst {search}",
+        "-i",
+        str(arff),
+    ]
     if not locally_predictive:
         cmd.append("-L")
     return cmd
 
 
-def run_weka(jar: str, arff: Path, search: str = "-D 1 -N 5", locally_predictive: bool = True
-             ) -> tuple[list[int], float | None, float]:
+def run_weka(
+    jar: str, arff: Path, search: str = "-D 1 -N 5", locally_predictive: bool = True
+) -> tuple[list[int], float | None, float]:
     """Run WEKA's CFS; return the 0-based selected features, the merit and the wall time.
 
     The time includes starting the JVM; WEKA's own "Merit of best subset found" is returned.
     """
     start = time.perf_counter()
-    out = subprocess.run(weka_command(jar, arff, search, locally_predictive),
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        weka_command(jar, arff, search, locally_predictive),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     seconds = time.perf_counter() - start
     found = re.search(r"Selected attributes:\s*([\d,]+)\s*:", out)
     if found is None:

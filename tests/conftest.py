@@ -96,8 +96,10 @@ class ToyLine(Domain):
         return self._obs(), float(done), done, self.t >= self.max_steps and not done, {}
 
     def teachers(self):
-        return [ToyTeacher("steady", "good", "always right", {"p_right": 1.0}),
-                ToyTeacher("wobbly", "fair", "right most of the time", {"p_right": 0.7})]
+        return [
+            ToyTeacher("steady", "good", "always right", {"p_right": 1.0}),
+            ToyTeacher("wobbly", "fair", "right most of the time", {"p_right": 0.7}),
+        ]
 
 
 class ToyPick(DemoSelector):

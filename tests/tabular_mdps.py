@@ -79,7 +79,13 @@ def treadmill(max_steps: int, gamma: float) -> type[Domain]:
 
 def make_task(factory, episodes=200, features=None, seed=0, stop=True, every=10, n_eval=4):
     """A solver task on ``factory`` with a small shared evaluation."""
-    return Task(domain_factory=factory, features=features, feature_names=(), demos=None,
-                budget=Budget(episodes=episodes),
-                evaluation=EvalSettings(every=every, episodes=n_eval, stop_on_converge=stop),
-                seed=np.random.SeedSequence(seed), eval_seeds=tuple(range(n_eval)))
+    return Task(
+        domain_factory=factory,
+        features=features,
+        feature_names=(),
+        demos=None,
+        budget=Budget(episodes=episodes),
+        evaluation=EvalSettings(every=every, episodes=n_eval, stop_on_converge=stop),
+        seed=np.random.SeedSequence(seed),
+        eval_seeds=tuple(range(n_eval)),
+    )

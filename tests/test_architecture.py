@@ -111,8 +111,9 @@ def test_imports_run_downward_only():
         own = LAYER_OF.get(_unit(module), len(LAYERS))
         for target, lineno, _, _ in _imports(module):
             if target and LAYER_OF.get(_unit(target), -1) > own:
-                wrong.append(f"{module}:{lineno} imports {target} (layer "
-                             f"{LAYER_OF[_unit(target)]} > {own})")
+                wrong.append(
+                    f"{module}:{lineno} imports {target} (layer {LAYER_OF[_unit(target)]} > {own})"
+                )
     assert not wrong, "\n".join(wrong)
 
 
@@ -179,11 +180,16 @@ def test_no_import_cycles_between_units():
 
 
 def test_function_level_imports_say_why():
-    bare = [f"{m}:{lineno}: {line.strip()}" for m in MODULES
-            for _, lineno, nested, line in _imports(m) if nested and not _says_why(m, lineno)]
-    assert not bare, ("imports inside functions need a '# lazy: <reason>' comment (optional "
-                      "dependency, start-up time), or belong at the top:\n" + "\n".join(
-                          sorted(set(bare))))
+    bare = [
+        f"{m}:{lineno}: {line.strip()}"
+        for m in MODULES
+        for _, lineno, nested, line in _imports(m)
+        if nested and not _says_why(m, lineno)
+    ]
+    assert not bare, (
+        "imports inside functions need a '# lazy: <reason>' comment (optional "
+        "dependency, start-up time), or belong at the top:\n" + "\n".join(sorted(set(bare)))
+    )
 
 
 @pytest.mark.parametrize("module", sorted(MODULES))

@@ -90,8 +90,9 @@ def test_trace_scores_and_subsets():
     X, y, teachers, episodes = two_feature_data(p=6, relevant=(2, 4))
     names = [f"f{j}" for j in range(6)]
     seen = []
-    sel = C45Greedy(callback=seen.append).fit(pd.DataFrame(X, columns=names), y,
-                                              groups=teachers, episodes=episodes)
+    sel = C45Greedy(callback=seen.append).fit(
+        pd.DataFrame(X, columns=names), y, groups=teachers, episodes=episodes
+    )
     trace = sel.trace_
     assert seen == trace
     assert list(sel.feature_names_in_) == names
@@ -154,7 +155,7 @@ def test_repeated_folds_each_partition_the_samples():
     tests = []
     for r in range(5):
         seen = np.zeros(n, dtype=int)
-        split = folds[10 * r:10 * (r + 1)]
+        split = folds[10 * r : 10 * (r + 1)]
         for tr, te in split:
             seen[te] += 1
             assert not set(episodes[tr]) & set(episodes[te])
@@ -169,8 +170,9 @@ def test_repeated_folds_each_partition_the_samples():
     assert len(one_a_fold._folds(n, np.arange(n) % 4, None)) == 4 and one_a_fold.repeats_ == 1
     for bad in (0, -1, 1.5, "many"):
         with pytest.raises(ValueError, match="repeats must be 'auto' or an integer >= 1"):
-            C45Greedy(repeats=bad).fit(np.zeros((40, 2), dtype=int), np.arange(40) % 2,
-                                       episodes=np.arange(40) // 4)
+            C45Greedy(repeats=bad).fit(
+                np.zeros((40, 2), dtype=int), np.arange(40) % 2, episodes=np.arange(40) // 4
+            )
 
 
 def test_deterministic_and_random_state_shuffles_folds():
@@ -185,12 +187,15 @@ def test_deterministic_and_random_state_shuffles_folds():
     assert not all(np.array_equal(u[1], v[1]) for u, v in zip(f1, f3, strict=True))
 
 
-@pytest.mark.parametrize("params", [
-    {},
-    {"split_alpha": 0.9},
-    {"split_alpha": None, "min_samples_leaf": 4},
-    {"split_alpha": None, "max_depth": 4},
-])
+@pytest.mark.parametrize(
+    "params",
+    [
+        {},
+        {"split_alpha": 0.9},
+        {"split_alpha": None, "min_samples_leaf": 4},
+        {"split_alpha": None, "max_depth": 4},
+    ],
+)
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_fast_path_equals_plain_algorithm(params, seed):
     X, y, episodes = random_data(n=400, p=8, key=(1, 4, 6), seed=seed)
@@ -204,10 +209,10 @@ def test_fast_path_equals_plain_algorithm(params, seed):
     assert [str(w.message) for w in fast_warned] == [str(w.message) for w in plain_warned]
     assert np.array_equal(fast.get_support(), plain.get_support())
     drop = ("seconds", "evaluations")
-    assert ([{k: v for k, v in e.items() if k not in drop} for e in fast.trace_]
-            == [{k: v for k, v in e.items() if k not in drop} for e in plain.trace_])
-    assert (sum(e["evaluations"] for e in fast.trace_)
-            <= sum(e["evaluations"] for e in plain.trace_))
+    assert [{k: v for k, v in e.items() if k not in drop} for e in fast.trace_] == [
+        {k: v for k, v in e.items() if k not in drop} for e in plain.trace_
+    ]
+    assert sum(e["evaluations"] for e in fast.trace_) <= sum(e["evaluations"] for e in plain.trace_)
 
 
 def test_memo_rerank_when_remembered_features_are_gone(monkeypatch):
@@ -217,8 +222,7 @@ def test_memo_rerank_when_remembered_features_are_gone(monkeypatch):
     params = {"cv": 4, "split_alpha": None, "min_samples_leaf": 3}
     fast = C45Greedy(fast=True, **params).fit(X, y, episodes=episodes)
     plain = C45Greedy(fast=False, **params).fit(X, y, episodes=episodes)
-    assert without_time(fast.trace_)[-1]["remaining"] == without_time(plain.trace_)[-1][
-        "remaining"]
+    assert without_time(fast.trace_)[-1]["remaining"] == without_time(plain.trace_)[-1]["remaining"]
     assert [e["accuracy"] for e in fast.trace_] == [e["accuracy"] for e in plain.trace_]
 
 
@@ -252,8 +256,9 @@ def test_tree_matches_scikit_learn_without_ties():
         allowed = np.ones(4, dtype=bool)
         d.compact(allowed)
         ours = et.grow(d, tr, te, allowed)[0]
-        skl = DecisionTreeClassifier(criterion="entropy", max_depth=depth,
-                                     min_samples_leaf=leaf, random_state=0).fit(X[tr], y[tr])
+        skl = DecisionTreeClassifier(
+            criterion="entropy", max_depth=depth, min_samples_leaf=leaf, random_state=0
+        ).fit(X[tr], y[tr])
         assert ours == int(np.count_nonzero(skl.predict(X[te]) == y[te]))
 
 
@@ -294,15 +299,18 @@ def test_c45_tree_option():
     assert {2} <= set(np.flatnonzero(sel.get_support()))
 
 
-@pytest.mark.parametrize("params, match", [
-    ({"tol_step": -0.1}, "tol_step"),
-    ({"tol_total": "x"}, "tol_total"),
-    ({"cv": 1}, "cv"),
-    ({"tree": "id3"}, "tree must be"),
-    ({"min_samples_leaf": 0}, "min_samples_leaf"),
-    ({"max_depth": 0}, "max_depth"),
-    ({"split_alpha": 0.0}, "split_alpha"),
-])
+@pytest.mark.parametrize(
+    "params, match",
+    [
+        ({"tol_step": -0.1}, "tol_step"),
+        ({"tol_total": "x"}, "tol_total"),
+        ({"cv": 1}, "cv"),
+        ({"tree": "id3"}, "tree must be"),
+        ({"min_samples_leaf": 0}, "min_samples_leaf"),
+        ({"max_depth": 0}, "max_depth"),
+        ({"split_alpha": 0.0}, "split_alpha"),
+    ],
+)
 def test_bad_parameters_are_named(params, match):
     X, y, _, episodes = two_feature_data(n=200, p=3, relevant=(0, 1))
     with pytest.raises(ValueError, match=match):

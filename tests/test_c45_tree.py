@@ -12,8 +12,12 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 from afd_bench.trees import C45Classifier, add_errors, split_scores
 
 # Quinlan's play-tennis data (C4.5, ch. 1), nominal codes in the order of VALUES
-VALUES = {"outlook": ("sunny", "overcast", "rain"), "temperature": ("hot", "mild", "cool"),
-          "humidity": ("high", "normal"), "windy": ("false", "true")}
+VALUES = {
+    "outlook": ("sunny", "overcast", "rain"),
+    "temperature": ("hot", "mild", "cool"),
+    "humidity": ("high", "normal"),
+    "windy": ("false", "true"),
+}
 TENNIS = """
 sunny hot high false no / sunny hot high true no / overcast hot high false yes /
 rain mild high false yes / rain cool normal false yes / rain cool normal true no /
@@ -39,15 +43,17 @@ def h(*counts):
 def test_play_tennis_gives_quinlans_tree():
     X, y = tennis()
     tree = C45Classifier().fit(X, y)
-    assert tree.export_text(list(VALUES)) == "\n".join([
-        "outlook = 0",
-        "|   humidity = 0: no (3)",
-        "|   humidity = 1: yes (2)",
-        "outlook = 1: yes (4)",
-        "outlook = 2",
-        "|   windy = 0: yes (3)",
-        "|   windy = 1: no (2)",
-    ])
+    assert tree.export_text(list(VALUES)) == "\n".join(
+        [
+            "outlook = 0",
+            "|   humidity = 0: no (3)",
+            "|   humidity = 1: yes (2)",
+            "outlook = 1: yes (4)",
+            "outlook = 2",
+            "|   windy = 0: yes (3)",
+            "|   windy = 1: no (2)",
+        ]
+    )
     assert tree.feature_[0] == 0 and tree.get_depth() == 2 and tree.get_n_leaves() == 5
     assert tree.used_features().tolist() == [0, 2, 3]
     assert (tree.predict(X) == y).all()
@@ -60,8 +66,9 @@ def test_gain_and_gain_ratio_by_hand():
     base = h(9, 5)
     gain_outlook = base - (5 * h(2, 3) + 4 * h(4, 0) + 5 * h(3, 2)) / 14
     gain_humidity = base - (7 * h(3, 4) + 7 * h(6, 1)) / 14
-    assert s["gain"][0] == pytest.approx(gain_outlook) and gain_outlook == pytest.approx(0.2467,
-                                                                                          abs=1e-4)
+    assert s["gain"][0] == pytest.approx(gain_outlook) and gain_outlook == pytest.approx(
+        0.2467, abs=1e-4
+    )
     assert s["gain"][2] == pytest.approx(gain_humidity)
     assert s["split_info"][0] == pytest.approx(h(5, 4, 5))
     assert s["split_info"][2] == pytest.approx(1.0)
@@ -110,7 +117,8 @@ def test_add_errors_matches_quinlans_book(variant):
         assert (1 + add_errors(16, 1, 0.25, variant)) / 16 == pytest.approx(0.1547, abs=5e-4)
     # within half an error of N: C4.5 0.67 (N - e), J48 N - e
     assert add_errors(10, 9.6, 0.25, variant) == pytest.approx(
-        (0.67 if variant == "c4.5" else 1.0) * 0.4)
+        (0.67 if variant == "c4.5" else 1.0) * 0.4
+    )
 
 
 @pytest.mark.parametrize("variant", ["c4.5", "j48"])
@@ -151,11 +159,14 @@ def weka_table(seed, n=800, f=10, v=4):
     return X, y
 
 
-@pytest.mark.parametrize("seed, raising, j48, c45", [
-    (3, True, (220, 293), (211, 281)),
-    (3, False, (280, 373), (271, 361)),
-    (0, True, (247, 329), None),
-])
+@pytest.mark.parametrize(
+    "seed, raising, j48, c45",
+    [
+        (3, True, (220, 293), (211, 281)),
+        (3, False, (280, 373), (271, 361)),
+        (0, True, (247, 329), None),
+    ],
+)
 def test_tree_sizes_equal_wekas_j48(seed, raising, j48, c45):
     """(leaves, nodes) recorded from WEKA 3.6.14's ``J48 -C 0.25 -M 2`` (``-S``: no raising)."""
     X, y = weka_table(seed)
@@ -247,11 +258,11 @@ EXPECTED_FAILED = {
     "check_classifiers_train": (
         "C4.5 here treats every feature as nominal: on the check's continuous data every "
         "distinct value is its own category, no branch reaches min_samples_leaf cases and "
-        "the tree stays a leaf"),
+        "the tree stays a leaf"
+    ),
 }
 
 
-@parametrize_with_checks([C45Classifier()],
-                         expected_failed_checks=lambda est: EXPECTED_FAILED)
+@parametrize_with_checks([C45Classifier()], expected_failed_checks=lambda est: EXPECTED_FAILED)
 def test_sklearn_estimator_checks(estimator, check):
     check(estimator)

@@ -36,8 +36,20 @@ def su_by_hand(a, b) -> float:
 
 # --- merit and symmetric uncertainty -------------------------------------------------------
 
-TINY_X = np.array([[0, 0, 1], [0, 1, 1], [1, 0, 0], [1, 1, 2], [0, 0, 2], [1, 1, 0],
-                   [2, 0, 1], [2, 1, 1], [0, 0, 0], [1, 0, 2]])
+TINY_X = np.array(
+    [
+        [0, 0, 1],
+        [0, 1, 1],
+        [1, 0, 0],
+        [1, 1, 2],
+        [0, 0, 2],
+        [1, 1, 0],
+        [2, 0, 1],
+        [2, 1, 1],
+        [0, 0, 0],
+        [1, 0, 2],
+    ]
+)
 TINY_Y = np.array([0, 0, 1, 1, 0, 1, 2, 2, 0, 1])
 
 
@@ -85,6 +97,7 @@ def test_bitset_and_fallback_counting_agree(monkeypatch):
 
 
 # --- the search ------------------------------------------------------------------------------
+
 
 def relevant_table(n: int = 600, seed: int = 1):
     """y depends on f0 and f1; f2 is an exact copy of f0; f3..f6 are noise."""
@@ -178,9 +191,44 @@ WEKA_CASES = [
     ("lp_noise_table", 3, "-D 1 -N 5", False, [0]),
     ("wide_table", 17, "-D 0 -N 5", False, [20, 40]),
     ("wide_table", 17, "-D 1 -N 5", False, [5, 20]),
-    ("wide_table", 17, "-D 0 -N 5", True, [1, 3, 4, 7, 9, 10, 12, 13, 20, 21, 23, 26, 27, 29, 31,
-                                           34, 37, 38, 40, 44, 45, 49, 58, 60, 61, 62, 63, 66,
-                                           68, 69]),
+    (
+        "wide_table",
+        17,
+        "-D 0 -N 5",
+        True,
+        [
+            1,
+            3,
+            4,
+            7,
+            9,
+            10,
+            12,
+            13,
+            20,
+            21,
+            23,
+            26,
+            27,
+            29,
+            31,
+            34,
+            37,
+            38,
+            40,
+            44,
+            45,
+            49,
+            58,
+            60,
+            61,
+            62,
+            63,
+            66,
+            68,
+            69,
+        ],
+    ),
 ]
 DIRECTION = {"0": "backward", "1": "forward", "2": "bidirectional"}
 
@@ -224,6 +272,7 @@ def test_string_actions_give_the_same_subset():
 
 
 # --- voting ---------------------------------------------------------------------------------
+
 
 def teachers_table(per_teacher: int = 300):
     """Teachers ann, bob, cy act on features 0 and 1 (y = 2 f0 + f1); dee acts on feature 2.
@@ -287,12 +336,16 @@ def test_groups_length_mismatch_is_a_clear_error():
 
 # --- parameters and registry ---------------------------------------------------------------
 
-@pytest.mark.parametrize(("params", "message"), [
-    ({"max_stale": 0}, "max_stale must be a positive integer"),
-    ({"direction": "sideways"}, "direction must be one of"),
-    ({"threshold": 0.0}, "threshold must be a fraction"),
-    ({"threshold": 1.5}, "threshold must be a fraction"),
-])
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"max_stale": 0}, "max_stale must be a positive integer"),
+        ({"direction": "sideways"}, "direction must be one of"),
+        ({"threshold": 0.0}, "threshold must be a fraction"),
+        ({"threshold": 1.5}, "threshold must be a fraction"),
+    ],
+)
 def test_bad_parameters_are_named(params, message):
     X, y, groups = teachers_table(50)
     with pytest.raises(ValueError, match=message):
@@ -303,8 +356,15 @@ def test_registered_and_parameters_stored_unchanged():
     reset_plugins()
     sel = get_selector("cfs-voting", threshold=0.75, max_stale=3)
     assert isinstance(sel, CFSVoting)
-    assert sel.get_params() == {"threshold": 0.75, "max_stale": 3, "locally_predictive": True,
-                                "direction": "forward"}
-    assert CFS().get_params() == {"max_stale": 5, "locally_predictive": True,
-                                  "direction": "forward"}
+    assert sel.get_params() == {
+        "threshold": 0.75,
+        "max_stale": 3,
+        "locally_predictive": True,
+        "direction": "forward",
+    }
+    assert CFS().get_params() == {
+        "max_stale": 5,
+        "locally_predictive": True,
+        "direction": "forward",
+    }
     assert isinstance(get_selector("cfs"), CFS)

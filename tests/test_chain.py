@@ -118,9 +118,16 @@ def test_score_policy_counts_ties_as_failures():
 
 
 def _task(seed: int, features, episodes: int) -> Task:
-    return Task(domain_factory=Chain, features=features, feature_names=(), demos=None,
-                budget=Budget(episodes=episodes), evaluation=EvalSettings(),
-                seed=np.random.SeedSequence(seed), eval_seeds=tuple(range(10)))
+    return Task(
+        domain_factory=Chain,
+        features=features,
+        feature_names=(),
+        demos=None,
+        budget=Budget(episodes=episodes),
+        evaluation=EvalSettings(),
+        seed=np.random.SeedSequence(seed),
+        eval_seeds=tuple(range(10)),
+    )
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

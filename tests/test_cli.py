@@ -18,9 +18,25 @@ from afd_bench.experiment import MAX_WARNINGS, fit_selector
 from afd_bench.selectors.base import DemoSelector
 from afd_bench.store import Store
 
-JSON_FIELDS = ("domain", "demos", "selector", "solver", "seed", "status", "error",
-               "selected_features", "n_selected", "selection_seconds", "metric", "final_mean",
-               "episodes", "episodes_to_converge", "steps", "policy_size", "wall_seconds")
+JSON_FIELDS = (
+    "domain",
+    "demos",
+    "selector",
+    "solver",
+    "seed",
+    "status",
+    "error",
+    "selected_features",
+    "n_selected",
+    "selection_seconds",
+    "metric",
+    "final_mean",
+    "episodes",
+    "episodes_to_converge",
+    "steps",
+    "policy_size",
+    "wall_seconds",
+)
 
 
 def run_cli(capsys, *argv):
@@ -65,53 +81,88 @@ def test_usage_errors_exit_2(toy_plugin, capsys):
 def test_unknown_plugin_names(toy_plugin, tmp_path, capsys):
     code, _, err = run_cli(capsys, "demos", "toy-lin", "-o", tmp_path / "d.csv")
     assert code == 2
-    assert_one_line_error(err, "unknown domain 'toy-lin'", "did you mean 'toy-line'?",
-                          "Available domains:", "toy-line")
+    assert_one_line_error(
+        err,
+        "unknown domain 'toy-lin'",
+        "did you mean 'toy-line'?",
+        "Available domains:",
+        "toy-line",
+    )
     (tmp_path / "d.csv").write_text("teacher,episode,step,pos,action\nt,0,0,1,1\n")
     code, _, err = run_cli(capsys, "select", tmp_path / "d.csv", "--selector", "toy-pik")
     assert code == 2
-    assert_one_line_error(err, "unknown selector 'toy-pik'", "did you mean 'toy-pick'?",
-                          "all")
-    code, _, err = run_cli(capsys, "compare", "--domain", "toy-line", "--selectors", "all",
-                           "--solvers", "toy-qq", "-o", tmp_path / "out")
+    assert_one_line_error(err, "unknown selector 'toy-pik'", "did you mean 'toy-pick'?", "all")
+    code, _, err = run_cli(
+        capsys,
+        "compare",
+        "--domain",
+        "toy-line",
+        "--selectors",
+        "all",
+        "--solvers",
+        "toy-qq",
+        "-o",
+        tmp_path / "out",
+    )
     assert code == 2
     assert_one_line_error(err, "unknown solver 'toy-qq'", "did you mean 'toy-q'?", "teacher")
-    code, _, err = run_cli(capsys, "demos", "toy-line", "--teachers", "stedy",
-                           "-o", tmp_path / "d.csv")
+    code, _, err = run_cli(
+        capsys, "demos", "toy-line", "--teachers", "stedy", "-o", tmp_path / "d.csv"
+    )
     assert code == 2
     assert_one_line_error(err, "unknown teacher 'stedy'", "did you mean 'steady'?")
 
 
 def test_demos_then_select(toy_plugin, tmp_path, capsys):
     path = tmp_path / "demos.parquet"
-    code, out, _ = run_cli(capsys, "demos", "toy-line", "--teachers", "all", "--episodes", 3,
-                           "-o", path, "--seed", 4)
+    code, out, _ = run_cli(
+        capsys, "demos", "toy-line", "--teachers", "all", "--episodes", 3, "-o", path, "--seed", 4
+    )
     assert code == 0 and path.exists()
     assert out.startswith(f"wrote {path}: ") and "6 episodes, 2 teachers" in out
     assert "steady 1.0 return" in out
-    code, out, _ = run_cli(capsys, "demos", "toy-line", "--teachers", "best", "--episodes", 3,
-                           "-o", tmp_path / "best.csv")
+    code, out, _ = run_cli(
+        capsys,
+        "demos",
+        "toy-line",
+        "--teachers",
+        "best",
+        "--episodes",
+        3,
+        "-o",
+        tmp_path / "best.csv",
+    )
     assert code == 0 and "3 episodes, 1 teacher (steady" in out
     code, out, err = run_cli(capsys, "select", path, "--selector", "toy-pick")
     assert code == 0 and out.split() == ["pos"]
     assert "toy-pick chose 1 of 2 features" in err
-    code, out, _ = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param",
-                           'keep=["noise", "pos"]', "--json")
+    code, out, _ = run_cli(
+        capsys,
+        "select",
+        path,
+        "--selector",
+        "toy-pick",
+        "--param",
+        'keep=["noise", "pos"]',
+        "--json",
+    )
     assert code == 0
     data = json.loads(out)
     assert data["selected_features"] == ["pos", "noise"] and data["n_selected"] == 2
     assert data["seconds"] >= 0 and data["trace"][0]["kept"] == ["noise", "pos"]
     assert data["params"] == {"keep": ["noise", "pos"]} and data["warnings"] == []
-    code, out, err = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param",
-                             "warn=weak evidence")
+    code, out, err = run_cli(
+        capsys, "select", path, "--selector", "toy-pick", "--param", "warn=weak evidence"
+    )
     assert code == 0 and out.split() == ["pos"]
     assert err.splitlines()[-1] == "afd-bench: warning: SelectionWarning: weak evidence"
     assert "an old API" not in err and "Traceback" not in err
     code, _, err = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param", "keep")
     assert code == 2
     assert_one_line_error(err, "expected KEY=VALUE")
-    code, _, err = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param", "fail=1",
-                           "--param", "colour=3")
+    code, _, err = run_cli(
+        capsys, "select", path, "--selector", "toy-pick", "--param", "fail=1", "--param", "colour=3"
+    )
     assert code == 2
     assert_one_line_error(err, "bad parameters for selector 'toy-pick'")
 
@@ -135,23 +186,26 @@ def test_malformed_demonstrations_file(toy_plugin, tmp_path, capsys):
 def test_selector_failure_is_exit_1(toy_plugin, tmp_path, capsys):
     path = tmp_path / "demos.csv"
     run_cli(capsys, "demos", "toy-line", "--episodes", 2, "-o", path)
-    code, _, err = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param",
-                           "fail=true")
+    code, _, err = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param", "fail=true")
     assert code == 1
     assert_one_line_error(err, "selector 'toy-pick' failed", "toy-pick failed on purpose")
-    code, _, err = run_cli(capsys, "--debug", "select", path, "--selector", "toy-pick",
-                           "--param", "fail=true")
+    code, _, err = run_cli(
+        capsys, "--debug", "select", path, "--selector", "toy-pick", "--param", "fail=true"
+    )
     assert code == 1 and "Traceback" in err and "RuntimeError" in err
 
 
 def failing_suite(tmp_path):
-    text = conftest.TOY_SUITE + """
+    text = (
+        conftest.TOY_SUITE
+        + """
 [[experiments.line.methods]]
 label = "Broken"
 selector = "all"
 solver = "toy-q"
 solver_params = { fail = true }
 """
+    )
     path = tmp_path / "broken.toml"
     path.write_text(text)
     return path
@@ -159,8 +213,9 @@ solver_params = { fail = true }
 
 def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     out_dir = tmp_path / "out"
-    code, out, err = run_cli(capsys, "compare", "--jobs", "1", failing_suite(tmp_path),
-                             "-o", out_dir)
+    code, out, err = run_cli(
+        capsys, "compare", "--jobs", "1", failing_suite(tmp_path), "-o", out_dir
+    )
     assert code == 1
     assert "8 runs: 6 ok, 2 failed" in out
     assert "failed: line / Broken / demos all / seed 0" in out
@@ -175,8 +230,9 @@ def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     calls = len(conftest.LEARN_CALLS)
     assert calls == 6  # 2 AfD + 2 RL + 2 broken
     # Resume: only the failed runs are tried again.
-    code, out, err = run_cli(capsys, "compare", "--jobs", "1", failing_suite(tmp_path),
-                             "-o", out_dir)
+    code, out, err = run_cli(
+        capsys, "compare", "--jobs", "1", failing_suite(tmp_path), "-o", out_dir
+    )
     assert code == 1 and "(2 run now, 6 already done)" in out
     assert len(conftest.LEARN_CALLS) == calls + 2
     # The report, as JSON for scripts.
@@ -205,10 +261,11 @@ def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     assert_one_line_error(err, "no afd-bench results here")
 
 
-def test_selector_warnings_reach_the_progress_line_and_the_report(toy_plugin, tmp_path,
-                                                                  capsys):
-    text = conftest.TOY_SUITE.replace('selector = "toy-pick"', 'selector = "toy-pick"\n'
-                                      'selector_params = { warn = "weak <b>evidence</b>" }')
+def test_selector_warnings_reach_the_progress_line_and_the_report(toy_plugin, tmp_path, capsys):
+    text = conftest.TOY_SUITE.replace(
+        'selector = "toy-pick"',
+        'selector = "toy-pick"\nselector_params = { warn = "weak <b>evidence</b>" }',
+    )
     assert text != conftest.TOY_SUITE
     suite = tmp_path / "warn.toml"
     suite.write_text(text)
@@ -218,8 +275,9 @@ def test_selector_warnings_reach_the_progress_line_and_the_report(toy_plugin, tm
     assert "(1 selector warning, see the report)" in err
     with Store(out_dir) as store:
         warned = [r for r in store.results(status="ok") if r.spec.selector == "toy-pick"]
-    assert warned and all(r.metrics["selector_warnings"]
-                          == ["SelectionWarning: weak <b>evidence</b>"] for r in warned)
+    assert warned and all(
+        r.metrics["selector_warnings"] == ["SelectionWarning: weak <b>evidence</b>"] for r in warned
+    )
     html = (out_dir / "report.html").read_text()
     assert "Selector warnings in this section" in html
     assert "weak &lt;b&gt;evidence&lt;/b&gt;" in html and "<b>evidence" not in html
@@ -241,8 +299,12 @@ class _Noisy(DemoSelector):
 
 
 def test_recorded_warnings_are_distinct_first_lines_and_capped():
-    demos = SimpleNamespace(features_frame=pd.DataFrame({"a": [0, 1, 0, 1]}),
-                            y=np.array([0, 1, 0, 1]), teachers=None, episode_ids=None)
+    demos = SimpleNamespace(
+        features_frame=pd.DataFrame({"a": [0, 1, 0, 1]}),
+        y=np.array([0, 1, 0, 1]),
+        teachers=None,
+        episode_ids=None,
+    )
     assert fit_selector(_Noisy(3), demos) == [f"UserWarning: warning {i}" for i in range(3)]
     many = fit_selector(_Noisy(MAX_WARNINGS + 2), demos)
     assert len(many) == MAX_WARNINGS + 1 and many[-1] == "(and 2 more)"
@@ -267,9 +329,27 @@ def test_interrupted_compare_resumes(toy_plugin, toy_suite, tmp_path, capsys):
 
 
 def test_compare_grid_on_a_domain(toy_plugin, toy_suite, tmp_path, capsys):
-    code, out, _ = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "--domain", "toy-line",
-                           "--selectors", "toy-pick", "--solvers", "toy-q,teacher", "--seeds", 1,
-                           "--demos", "steady", "--timeout", 60, "-o", tmp_path / "o")
+    code, out, _ = run_cli(
+        capsys,
+        "compare",
+        "--jobs",
+        "1",
+        toy_suite,
+        "--domain",
+        "toy-line",
+        "--selectors",
+        "toy-pick",
+        "--solvers",
+        "toy-q,teacher",
+        "--seeds",
+        1,
+        "--demos",
+        "steady",
+        "--timeout",
+        60,
+        "-o",
+        tmp_path / "o",
+    )
     assert code == 0 and "2 runs: 2 ok" in out
     with Store(tmp_path / "o") as store:
         specs = sorted((r.spec.label, r.spec.demos, r.spec.timeout) for r in store.results())
@@ -279,10 +359,20 @@ def test_compare_grid_on_a_domain(toy_plugin, toy_suite, tmp_path, capsys):
 def test_compare_on_a_dask_scheduler(toy_plugin, toy_suite, tmp_path, capsys):
     import distributed
 
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  dashboard_address=None) as cluster:
-        code, out, err = run_cli(capsys, "compare", toy_suite, "--seeds", 1, "--dask",
-                                 cluster.scheduler_address, "-o", tmp_path / "o")
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    ) as cluster:
+        code, out, err = run_cli(
+            capsys,
+            "compare",
+            toy_suite,
+            "--seeds",
+            1,
+            "--dask",
+            cluster.scheduler_address,
+            "-o",
+            tmp_path / "o",
+        )
     assert code == 0 and "3 runs: 3 ok" in out, out + err
 
 
@@ -315,8 +405,9 @@ def test_unexpected_errors_and_debug(toy_plugin, capsys, monkeypatch):
 
 def test_no_plugins_flag_sets_and_restores_the_variable(toy_plugin, capsys, monkeypatch):
     seen = []
-    monkeypatch.setitem(COMMANDS, "list", lambda args: seen.append(
-        os.environ.get("AFD_BENCH_DISABLE_PLUGINS")) or 0)
+    monkeypatch.setitem(
+        COMMANDS, "list", lambda args: seen.append(os.environ.get("AFD_BENCH_DISABLE_PLUGINS")) or 0
+    )
     assert run_cli(capsys, "--no-plugins", "list")[0] == 0
     assert run_cli(capsys, "list", "--no-plugins")[0] == 0
     assert seen == ["1", "1"]

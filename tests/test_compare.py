@@ -17,20 +17,38 @@ def toy_specs(**overrides):
 
 
 def fingerprint(results):
-    return {r.run_id: (r.status, r.metrics.get("final_mean"), r.metrics.get("episodes"),
-                       r.metrics.get("steps"), tuple(r.selected_features),
-                       tuple(p["metric"] for p in r.curve)) for r in results}
+    return {
+        r.run_id: (
+            r.status,
+            r.metrics.get("final_mean"),
+            r.metrics.get("episodes"),
+            r.metrics.get("steps"),
+            tuple(r.selected_features),
+            tuple(p["metric"] for p in r.curve),
+        )
+        for r in results
+    }
 
 
 # -- suites ------------------------------------------------------------------------------------
 def test_expand_toy_suite(toy_plugin):
     specs = toy_specs()
     assert [(s.label, s.seed) for s in specs] == [
-        ("AfD toy", 0), ("AfD toy", 1), ("RL alone (toy)", 0), ("RL alone (toy)", 1),
-        ("Teacher", 0), ("Teacher", 1)]
+        ("AfD toy", 0),
+        ("AfD toy", 1),
+        ("RL alone (toy)", 0),
+        ("RL alone (toy)", 1),
+        ("Teacher", 0),
+        ("Teacher", 1),
+    ]
     s = specs[0]
     assert (s.domain, s.selector, s.solver, s.demos, s.demo_episodes) == (
-        "toy-line", "toy-pick", "toy-q", "all", 3)
+        "toy-line",
+        "toy-pick",
+        "toy-q",
+        "all",
+        3,
+    )
     assert s.experiment == "line" and s.scale == "quick"
     assert s.budget == {"episodes": 30}
     assert s.evaluation == {"every": 5, "episodes": 3, "final_episodes": 5}
@@ -40,14 +58,19 @@ def test_expand_toy_suite(toy_plugin):
 
 
 def test_layering_scale_wins_over_base_and_overrides_win_last(toy_plugin):
-    text = conftest.TOY_SUITE + """
+    text = (
+        conftest.TOY_SUITE
+        + """
 [experiments.line.scale.quick]
 budget = { episodes = 10, steps = 500 }
 timeout = 30
 """
-    text = text.replace('label = "RL alone (toy)"',
-                        'label = "RL alone (toy)"\nbudget = { episodes = 99 }\n'
-                        'scale.quick = { budget = { episodes = 40 } }')
+    )
+    text = text.replace(
+        'label = "RL alone (toy)"',
+        'label = "RL alone (toy)"\nbudget = { episodes = 99 }\n'
+        "scale.quick = { budget = { episodes = 40 } }",
+    )
     suite = parse_suite(text)
     by_label = {s.label: s for s in expand(suite, "quick")}
     assert by_label["AfD toy"].budget == {"episodes": 10, "steps": 500}
@@ -55,8 +78,11 @@ timeout = 30
     assert by_label["AfD toy"].timeout == 30.0
     # The experiment's full-scale budget beats the method's base budget (scale layers last).
     assert expand(suite, "full")[2].budget == {"episodes": 60}
-    no_scale = parse_suite(text.replace("[experiments.line.scale.full]", "[unused]")
-                           .replace("[unused]\nbudget = { episodes = 60 }\n", ""))
+    no_scale = parse_suite(
+        text.replace("[experiments.line.scale.full]", "[unused]").replace(
+            "[unused]\nbudget = { episodes = 60 }\n", ""
+        )
+    )
     assert expand(no_scale, "full")[2].budget == {"episodes": 99}
     over = expand(suite, "quick", {"seeds": 3, "timeout": 5, "demos": ["wobbly", "best"]})
     assert len(over) == 3 * 3 * 2
@@ -68,14 +94,21 @@ timeout = 30
 def test_grid_overrides(toy_plugin):
     grid = toy_specs(selectors=["toy-pick", "all"], solvers=["toy-q"], seeds=1)
     assert [(s.selector, s.solver, s.label) for s in grid] == [
-        ("toy-pick", "toy-q", "AfD toy"), ("all", "toy-q", "RL alone (toy)")]
+        ("toy-pick", "toy-q", "AfD toy"),
+        ("all", "toy-q", "RL alone (toy)"),
+    ]
     only_solver = toy_specs(solvers=["teacher"], seeds=1)
     assert [(s.selector, s.label) for s in only_solver] == [
-        ("toy-pick", "toy-pick + teacher"), ("all", "Teacher")]
+        ("toy-pick", "toy-pick + teacher"),
+        ("all", "Teacher"),
+    ]
     # A domain without an experiment in the suite runs the grid on its own.
     suite = parse_suite(conftest.TOY_SUITE.replace('domain = "toy-line"', 'domain = "pong"'))
-    adhoc = expand(suite, "quick", {"domain": "toy-line", "selectors": ["all"],
-                                    "solvers": ["toy-q"], "seeds": 1})
+    adhoc = expand(
+        suite,
+        "quick",
+        {"domain": "toy-line", "selectors": ["all"], "solvers": ["toy-q"], "seeds": 1},
+    )
     assert [(s.experiment, s.label, s.seed) for s in adhoc] == [("toy-line", "all + toy-q", 0)]
     with pytest.raises(SpecError, match="no experiment on domain 'toy-line'"):
         expand(suite, "quick", {"domain": "toy-line"})
@@ -91,11 +124,15 @@ def test_unknown_names_and_keys_are_clear_errors(toy_plugin):
     with pytest.raises(SpecError, match="toy.toml: not valid TOML"):
         parse_suite("[experiments\n", "toy.toml")
     with pytest.raises(SpecError, match="unknown budget setting 'episode'"):
-        expand(parse_suite(conftest.TOY_SUITE.replace("{ episodes = 30 }",
-                                                      "{ episode = 30 }")))
+        expand(parse_suite(conftest.TOY_SUITE.replace("{ episodes = 30 }", "{ episode = 30 }")))
     with pytest.raises(SpecError, match="bad parameters for solver 'toy-q'"):
-        expand(parse_suite(conftest.TOY_SUITE.replace(
-            'solver = "toy-q"', 'solver = "toy-q"\nsolver_params = { gamma = 1 }', 1)))
+        expand(
+            parse_suite(
+                conftest.TOY_SUITE.replace(
+                    'solver = "toy-q"', 'solver = "toy-q"\nsolver_params = { gamma = 1 }', 1
+                )
+            )
+        )
     with pytest.raises(SpecError, match="unknown scale 'huge'"):
         expand(parse_suite(conftest.TOY_SUITE), "huge")
     with pytest.raises(SpecError, match="share the label"):
@@ -115,10 +152,14 @@ def test_paper_suite_table_1():
     assert exp["domain"] == "pong"
     # Table 1's four rows, then the other trees and selectors of the card (all AfD with mc).
     methods = {m["label"]: (m["selector"], m["solver"]) for m in exp["methods"]}
-    assert {k: methods[k] for k in ("AfD C4.5-greedy", "RL alone (Sarsa)", "Direct LfD",
-                                    "Teacher")} == {
-        "AfD C4.5-greedy": ("c45-greedy", "mc"), "RL alone (Sarsa)": ("all", "sarsa-lambda"),
-        "Direct LfD": ("all", "direct-lfd"), "Teacher": ("all", "teacher")}
+    assert {
+        k: methods[k] for k in ("AfD C4.5-greedy", "RL alone (Sarsa)", "Direct LfD", "Teacher")
+    } == {
+        "AfD C4.5-greedy": ("c45-greedy", "mc"),
+        "RL alone (Sarsa)": ("all", "sarsa-lambda"),
+        "Direct LfD": ("all", "direct-lfd"),
+        "Teacher": ("all", "teacher"),
+    }
     afd = {sel for sel, sol in methods.values() if sol == "mc"}
     assert afd == {"c45-greedy", "cfs-voting", "l1", "mutual-info", "mrmr", "mlxtend-sfs"}
     full = expand(suite, "full", {"domain": "pong"})
@@ -215,10 +256,10 @@ def test_same_results_from_every_executor(toy_plugin, tmp_path):
     events = []
     pool = compare(specs, tmp_path / "pool", jobs=2, progress=events.append)
     assert pool.counts == expected
-    assert [e["done"] for e in events if e["event"] == "run_done"] == list(
-        range(1, len(specs) + 1))
-    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2,
-                            dashboard_address=None) as client:
+    assert [e["done"] for e in events if e["event"] == "run_done"] == list(range(1, len(specs) + 1))
+    with distributed.Client(
+        processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None
+    ) as client:
         assert compare(specs, tmp_path / "dask", dask=client).counts == expected
     outs = []
     for name in ("serial", "pool", "dask"):
@@ -231,26 +272,36 @@ def test_same_results_from_every_executor(toy_plugin, tmp_path):
 
 
 def _suite_with_selector(selector: str, params: str = "") -> str:
-    return conftest.TOY_SUITE + f"""
+    return (
+        conftest.TOY_SUITE
+        + f"""
 [[experiments.line.methods]]
 label = "AfD spec"
 selector = "{selector}"
 {params}
 solver = "toy-q"
 """
+    )
 
 
 def test_prefix_specs_in_a_suite_expand_like_built_ins(toy_plugin):
-    suite = parse_suite(_suite_with_selector("sklearn:sklearn.feature_selection.SelectKBest",
-                                             "selector_params = { k = 1 }"))
+    suite = parse_suite(
+        _suite_with_selector(
+            "sklearn:sklearn.feature_selection.SelectKBest", "selector_params = { k = 1 }"
+        )
+    )
     specs = [s for s in expand(suite, "quick") if s.label == "AfD spec"]
     assert len(specs) == 2 and specs[0].selector_params == {"k": 1}
     named = parse_suite(_suite_with_selector("features:x0"))
     assert [s.selector for s in expand(named, "quick") if s.label == "AfD spec"] == [
-        "features:x0"] * 2
+        "features:x0"
+    ] * 2
     with pytest.raises(UnknownPluginError, match="unknown selector 'sklern'"):
-        expand(parse_suite(_suite_with_selector("sklern:sklearn.feature_selection.SelectKBest")),
-               "quick")
+        expand(
+            parse_suite(_suite_with_selector("sklern:sklearn.feature_selection.SelectKBest")),
+            "quick",
+        )
     with pytest.raises(SpecError, match="AfD spec.*bad parameters for selector 'features"):
-        expand(parse_suite(_suite_with_selector("features:x0", "selector_params = { n = 1 }")),
-               "quick")
+        expand(
+            parse_suite(_suite_with_selector("features:x0", "selector_params = { n = 1 }")), "quick"
+        )

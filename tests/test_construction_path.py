@@ -24,8 +24,16 @@ from afd_bench.demos import Demonstrations
 from afd_bench.errors import InputError, UnknownPluginError
 from afd_bench.plugins import build, load_plugins
 
-FAST = ["--set", "budget.episodes=10", "--set", "evaluation.every=5",
-        "--set", "evaluation.episodes=2", "--set", "evaluation.final_episodes=2"]
+FAST = [
+    "--set",
+    "budget.episodes=10",
+    "--set",
+    "evaluation.every=5",
+    "--set",
+    "evaluation.episodes=2",
+    "--set",
+    "evaluation.final_episodes=2",
+]
 FAST_SETTINGS = [a for a in FAST if a != "--set"]
 
 
@@ -39,10 +47,17 @@ def toy_demos(path, rows=240, seed=0, meta=True):
     """A toy-line file whose action is decided by ``pos`` alone (``noise`` is random)."""
     rng = np.random.default_rng(seed)
     pos = rng.integers(0, 5, rows)
-    table = pd.DataFrame({"teacher": np.where(np.arange(rows) % 2, "steady", "wobbly"),
-                          "episode": np.arange(rows) // 12, "step": np.arange(rows) % 12,
-                          "pos": pos, "noise": rng.integers(0, 3, rows),
-                          "action": (pos < 2).astype(int), "reward": 0.0})
+    table = pd.DataFrame(
+        {
+            "teacher": np.where(np.arange(rows) % 2, "steady", "wobbly"),
+            "episode": np.arange(rows) // 12,
+            "step": np.arange(rows) % 12,
+            "pos": pos,
+            "noise": rng.integers(0, 3, rows),
+            "action": (pos < 2).astype(int),
+            "reward": 0.0,
+        }
+    )
     demos = Demonstrations(table, ("pos", "noise"), (5, 3), ("left", "right"), "toy-line")
     if meta:
         return demos.write(path)
@@ -68,20 +83,23 @@ def test_demos_command_reaches_gym_domains(toy_plugin, tmp_path, capsys):
     code, _, err = run_cli(capsys, "demos", "gym:FrozenLake-v1", "-o", tmp_path / "d.csv")
     assert code == 2
     assert "domain 'gym:FrozenLake-v1' has no teachers" in err and "unknown" not in err
-    code, _, err = run_cli(capsys, "demos", "gym:FrozenLake-v1", "--param", "colour=1",
-                           "-o", tmp_path / "d.csv")
+    code, _, err = run_cli(
+        capsys, "demos", "gym:FrozenLake-v1", "--param", "colour=1", "-o", tmp_path / "d.csv"
+    )
     assert code == 2 and "it has no parameter 'colour'" in err
     assert "Its parameters: env_id, make_kwargs" in err
 
 
-@pytest.mark.parametrize("selector, params", [
-    ("sklearn:sklearn.feature_selection.SelectKBest", ["--param", "k=1"]),
-    ("features:pos", []),
-    ("toy-pick:pos", []),
-    ("toy-pick", ["--param", 'keep=["pos"]']),
-])
-def test_select_command_builds_every_selector_form(toy_plugin, tmp_path, capsys, selector,
-                                                   params):
+@pytest.mark.parametrize(
+    "selector, params",
+    [
+        ("sklearn:sklearn.feature_selection.SelectKBest", ["--param", "k=1"]),
+        ("features:pos", []),
+        ("toy-pick:pos", []),
+        ("toy-pick", ["--param", 'keep=["pos"]']),
+    ],
+)
+def test_select_command_builds_every_selector_form(toy_plugin, tmp_path, capsys, selector, params):
     path = toy_demos(tmp_path / "d.csv")
     code, out, err = run_cli(capsys, "select", path, "--selector", selector, *params, "--json")
     assert code == 0, err
@@ -92,15 +110,17 @@ def test_select_unknown_prefix_and_bad_parameters_are_clear(toy_plugin, tmp_path
     path = toy_demos(tmp_path / "d.csv")
     code, _, err = run_cli(capsys, "select", path, "--selector", "sklern:sklearn.x.Y")
     assert code == 2 and "unknown selector 'sklern'; did you mean 'sklearn'?" in err
-    code, _, err = run_cli(capsys, "select", path, "--selector", "toy-pick",
-                           "--param", "kep=1")
+    code, _, err = run_cli(capsys, "select", path, "--selector", "toy-pick", "--param", "kep=1")
     assert code == 2
     assert "no parameter 'kep'; did you mean 'keep'? Its parameters: keep, fail, warn" in err
 
 
 def test_build_lists_the_valid_parameters():
-    with pytest.raises(InputError, match=r"no parameter 'tol'.*Its parameters: tol_step, "
-                                         r"tol_total, cv"):
+    with pytest.raises(
+        InputError,
+        match=r"no parameter 'tol'.*Its parameters: tol_step, "
+        r"tol_total, cv",
+    ):
         build("selector", "c45-greedy", {"tol": 0.01})
     with pytest.raises(UnknownPluginError, match="unknown domain 'gymm'; did you mean 'gym'"):
         build("domain", "gymm:Taxi-v4")
@@ -109,15 +129,45 @@ def test_build_lists_the_valid_parameters():
 def test_compare_suite_and_api_take_every_prefix_form(toy_plugin, tmp_path, capsys):
     demos = toy_demos(tmp_path / "d.csv")
     # the command line: gym domain (RL alone needs no demonstrations), test-plugin prefixes
-    code, _, err = run_cli(capsys, "compare", "--domain", "gym:FrozenLake-v1", "--selectors",
-                           "all", "--solvers", "toy-q:0.2", "--seeds", "1", "--jobs", "1",
-                           *FAST, "-o", tmp_path / "cli-gym")
+    code, _, err = run_cli(
+        capsys,
+        "compare",
+        "--domain",
+        "gym:FrozenLake-v1",
+        "--selectors",
+        "all",
+        "--solvers",
+        "toy-q:0.2",
+        "--seeds",
+        "1",
+        "--jobs",
+        "1",
+        *FAST,
+        "-o",
+        tmp_path / "cli-gym",
+    )
     assert code == 0, err
-    code, _, err = run_cli(capsys, "compare", "--domain", "toy-line:5", "--demos", demos,
-                           "--selectors", "toy-pick:pos,features:pos,sklearn:sklearn."
-                           "feature_selection.SelectKBest", "--solvers", "toy-q:0.2",
-                           "--seeds", "1", "--jobs", "1", *FAST, "--set", "selector.k=1",
-                           "-o", tmp_path / "cli-toy")
+    code, _, err = run_cli(
+        capsys,
+        "compare",
+        "--domain",
+        "toy-line:5",
+        "--demos",
+        demos,
+        "--selectors",
+        "toy-pick:pos,features:pos,sklearn:sklearn.feature_selection.SelectKBest",
+        "--solvers",
+        "toy-q:0.2",
+        "--seeds",
+        "1",
+        "--jobs",
+        "1",
+        *FAST,
+        "--set",
+        "selector.k=1",
+        "-o",
+        tmp_path / "cli-toy",
+    )
     assert code == 0, err
     runs = json_runs(capsys, tmp_path / "cli-gym") + json_runs(capsys, tmp_path / "cli-toy")
     assert {r["domain"] for r in runs} == {"gym:FrozenLake-v1", "toy-line:5"}
@@ -125,7 +175,8 @@ def test_compare_suite_and_api_take_every_prefix_form(toy_plugin, tmp_path, caps
     assert [r["selected_features"] for r in runs if r["domain"] == "toy-line:5"] == [["pos"]] * 3
     # a suite file names the same forms
     suite = tmp_path / "suite.toml"
-    suite.write_text(textwrap.dedent(f"""
+    suite.write_text(
+        textwrap.dedent(f"""
         name = "prefixes"
         [defaults]
         budget = {{ episodes = 10 }}
@@ -142,16 +193,22 @@ def test_compare_suite_and_api_take_every_prefix_form(toy_plugin, tmp_path, caps
         selector = "sklearn:sklearn.feature_selection.SelectKBest"
         selector_params = {{ k = 1 }}
         solver = "toy-q"
-        """))
+        """)
+    )
     code, _, err = run_cli(capsys, "compare", suite, "--jobs", "1", "-o", tmp_path / "suite")
     assert code == 0, err
     runs = json_runs(capsys, tmp_path / "suite")
     assert sorted(r["domain"] for r in runs) == ["gym:FrozenLake-v1", "toy-line:5"]
     assert all(r["status"] == "ok" for r in runs)
     # and the Python API
-    summary = afd_bench.run_grid(suite, output=tmp_path / "api", selectors="toy-pick:noise",
-                                 solvers=["toy-q:0.1"], domain="toy-line:5",
-                                 settings=FAST_SETTINGS)
+    summary = afd_bench.run_grid(
+        suite,
+        output=tmp_path / "api",
+        selectors="toy-pick:noise",
+        solvers=["toy-q:0.1"],
+        domain="toy-line:5",
+        settings=FAST_SETTINGS,
+    )
     assert summary.ok and summary.total == 1 and summary.report_path.exists()
     df = afd_bench.load_results(tmp_path / "api")
     assert df["selected_features"].tolist() == [["noise"]]
@@ -159,7 +216,8 @@ def test_compare_suite_and_api_take_every_prefix_form(toy_plugin, tmp_path, caps
 
 def _write_outside_plugin(folder):
     """A plugin module outside the package: selectors written to scikit-learn's signatures."""
-    (folder / "outside_plugin.py").write_text(textwrap.dedent('''
+    (folder / "outside_plugin.py").write_text(
+        textwrap.dedent('''
         import numpy as np
         from sklearn.base import BaseEstimator
         from sklearn.feature_selection import SelectorMixin
@@ -192,19 +250,35 @@ def _write_outside_plugin(folder):
         def afd_register_selectors(registry):
             registry.add(PlainFit)
             registry.add(GroupsFit)
-        '''))
+        ''')
+    )
 
 
-def test_selectors_written_to_scikit_learns_fit_signature_run(toy_plugin, tmp_path, capsys,
-                                                              monkeypatch):
+def test_selectors_written_to_scikit_learns_fit_signature_run(
+    toy_plugin, tmp_path, capsys, monkeypatch
+):
     _write_outside_plugin(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     import outside_plugin
 
     load_plugins(extra=[sys.modules["conftest"], outside_plugin])
-    code, _, err = run_cli(capsys, "compare", "--domain", "toy-line", "--selectors",
-                           "plain-fit,groups-fit", "--solvers", "toy-q", "--seeds", "1",
-                           "--jobs", "1", *FAST, "-o", tmp_path / "out")
+    code, _, err = run_cli(
+        capsys,
+        "compare",
+        "--domain",
+        "toy-line",
+        "--selectors",
+        "plain-fit,groups-fit",
+        "--solvers",
+        "toy-q",
+        "--seeds",
+        "1",
+        "--jobs",
+        "1",
+        *FAST,
+        "-o",
+        tmp_path / "out",
+    )
     assert code == 0, err
     runs = json_runs(capsys, tmp_path / "out")
     assert [r["status"] for r in runs] == ["ok", "ok"]

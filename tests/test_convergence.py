@@ -23,14 +23,16 @@ def decide(values, sem=0.0, max_return=None, every=10, **settings):
     """Feed ``values`` (one per evaluation) to a monitor; return it and what ``add`` said."""
     sems = np.broadcast_to(np.asarray(sem, dtype=float), (len(values),))
     mon = ConvergenceMonitor(EvalSettings(**settings), max_return)
-    said = [mon.add(CurvePoint(i * every, i * every * 5, float(v), 1, 0.0, float(s)))
-            for i, (v, s) in enumerate(zip(values, sems, strict=True))]
+    said = [
+        mon.add(CurvePoint(i * every, i * every * 5, float(v), 1, 0.0, float(s)))
+        for i, (v, s) in enumerate(zip(values, sems, strict=True))
+    ]
     mon.finish()
     return mon, said
 
 
 def window_means(values, w):
-    return [sum(values[j:j + w]) / w for j in range(len(values) - w + 1)]
+    return [sum(values[j : j + w]) / w for j in range(len(values) - w + 1)]
 
 
 def assert_settled_from(mon, w):
@@ -42,7 +44,8 @@ def assert_settled_from(mon, w):
     # and the stretch just before it had not settled yet (it is the *first* such point)
     if i > 1:
         assert abs(values[i - 1] - mon.level) > mon.margin or any(
-            abs(m - mon.level) > mon.margin for m in window_means(values, w)[i - 1:])
+            abs(m - mon.level) > mon.margin for m in window_means(values, w)[i - 1 :]
+        )
 
 
 def test_evaluation_standard_error_comes_from_the_games():
@@ -75,7 +78,8 @@ def test_an_early_flat_stretch_is_not_convergence():
     # five equal evaluations above the start (the old rule, within tol of the best value for
     # five evaluations, "converged" here at episode 30), then the same noise as before
     values = [-0.5, -0.3, -0.1, 0.1, 0.1, 0.1, 0.1, 0.1, -0.4, 0.2, -0.3] + blackjack_like(
-        np.random.default_rng(1), 200)
+        np.random.default_rng(1), 200
+    )
     mon, _ = decide(values, sem=0.3)
     assert mon.converged is None
     # without the games' noise (sem unknown: the margin falls back to tol) the final level is
@@ -97,8 +101,11 @@ def test_a_rising_curve_converges_near_its_knee_and_stays():
 
 
 def test_a_curve_that_peaks_then_decays_does_not_converge_at_the_peak():
-    values = [0.0, 0.3, 0.6, 0.9, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0] + [
-        1.0 - 0.04 * k for k in range(1, 11)] + [0.6] * 30
+    values = (
+        [0.0, 0.3, 0.6, 0.9, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+        + [1.0 - 0.04 * k for k in range(1, 11)]
+        + [0.6] * 30
+    )
     mon, _ = decide(values, sem=0.02)
     assert mon.level == pytest.approx(0.6)
     # settled on the final level where the decay ends (index 19: 0.6); the old rule, within
@@ -159,8 +166,15 @@ def test_training_stops_early_only_at_the_max():
 def blackjack(solver, seed, budget, **evaluation):
     """RL alone on Blackjack through ``gym:``; the run and the rule re-applied to its curve."""
     env = build("domain", "gym:Blackjack-v1")
-    spec = RunSpec(domain="gym:Blackjack-v1", selector="all", solver=solver, seed=seed,
-                   demos="none", budget={"episodes": budget}, evaluation=evaluation)
+    spec = RunSpec(
+        domain="gym:Blackjack-v1",
+        selector="all",
+        solver=solver,
+        seed=seed,
+        demos="none",
+        budget={"episodes": budget},
+        evaluation=evaluation,
+    )
     result = run(spec)
     assert result.status == "ok", result.error
     points = [CurvePoint(**p) for p in result.curve]
@@ -190,11 +204,13 @@ def test_blackjack_with_many_games_decides_consistently():
     # "episodes to converge" is the rule's and the curve after it does not contradict it
     result, mon = blackjack("q-learning", 1, 600, every=50, episodes=100, window=4)
     assert result.metrics["episodes"] == 600
-    assert mon.margin == pytest.approx(max(0.02, Z * np.sqrt(
-        np.mean([p.sem ** 2 for p in mon.points[-4:]]) / 4)))
+    assert mon.margin == pytest.approx(
+        max(0.02, Z * np.sqrt(np.mean([p.sem**2 for p in mon.points[-4:]]) / 4))
+    )
     assert 0.05 < mon.margin < 0.15
-    assert result.metrics["episodes_to_converge"] == (None if mon.converged is None
-                                                      else mon.converged.episodes)
+    assert result.metrics["episodes_to_converge"] == (
+        None if mon.converged is None else mon.converged.episodes
+    )
     if mon.converged is not None:
         assert_settled_from(mon, 4)
 

@@ -37,8 +37,9 @@ def test_round_trip_keeps_table_and_metadata(recorded, tmp_path, suffix):
     assert back.metadata() == recorded.metadata()
     assert back.domain == "testing-corridor"
     assert back.info["teachers"][1]["params"] == {"p_left": 0.3}
-    pd.testing.assert_frame_equal(back.table.astype({"teacher": object}),
-                                  recorded.table.astype({"teacher": object}))
+    pd.testing.assert_frame_equal(
+        back.table.astype({"teacher": object}), recorded.table.astype({"teacher": object})
+    )
     assert np.array_equal(back.X, recorded.X) and np.array_equal(back.y, recorded.y)
     assert back.n_episodes == recorded.n_episodes == 8
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"demos{suffix}"]  # no temp files
@@ -46,8 +47,14 @@ def test_round_trip_keeps_table_and_metadata(recorded, tmp_path, suffix):
 
 @pytest.mark.parametrize("suffix", [".csv", ".parquet"])
 def test_round_trip_keeps_known_success(tmp_path, suffix):
-    demos = _demos([("a", 0, 0, 0, 0, 1, -1.0, True), ("a", 1, 0, 0, 1, 0, -1.0, False),
-                    ("b", 0, 0, 3, 0, 1, 10.0, None)], success=True)
+    demos = _demos(
+        [
+            ("a", 0, 0, 0, 0, 1, -1.0, True),
+            ("a", 1, 0, 0, 1, 0, -1.0, False),
+            ("b", 0, 0, 3, 0, 1, 10.0, None),
+        ],
+        success=True,
+    )
     back = read_demos(demos.write(tmp_path / f"s{suffix}"))
     assert back.table["success"].tolist() == [True, False, None]
 
@@ -55,14 +62,13 @@ def test_round_trip_keeps_known_success(tmp_path, suffix):
 def test_csv_metadata_is_one_comment_line(recorded, tmp_path):
     lines = recorded.write(tmp_path / "d.csv").read_text().splitlines()
     assert lines[0].startswith(META_PREFIX)
-    assert json.loads(lines[0][len(META_PREFIX):])["cardinalities"] == [5, 2]
+    assert json.loads(lines[0][len(META_PREFIX) :])["cardinalities"] == [5, 2]
     assert lines[1] == "teacher,episode,step,position,lamp,action,reward,success"
 
 
 def test_csv_without_metadata_takes_it_from_the_domain_or_infers_it(tmp_path):
     path = tmp_path / "plain.csv"
-    path.write_text("teacher,episode,step,position,lamp,action\n"
-                    "t,0,0,0,1,1\nt,0,1,2,0,0\n")
+    path.write_text("teacher,episode,step,position,lamp,action\nt,0,0,0,1,1\nt,0,1,2,0,0\n")
     inferred = read_demos(path)
     assert inferred.feature_names == FEATURES and inferred.cardinalities == (3, 2)
     from_domain = read_demos(path, domain=CorridorMDP())
@@ -74,20 +80,30 @@ def test_csv_value_labels_are_decoded(tmp_path):
         value_labels = {"lamp": ("off", "on")}
 
     path = tmp_path / "labels.csv"
-    path.write_text("teacher,episode,step,position,lamp,action\n"
-                    "t,0,0,0,on,right\nt,0,1,1, off ,left\n")
+    path.write_text(
+        "teacher,episode,step,position,lamp,action\nt,0,0,0,on,right\nt,0,1,1, off ,left\n"
+    )
     demos = read_demos(path, domain=Labelled())
     assert demos.X.tolist() == [[0, 1], [1, 0]]
     assert demos.y.tolist() == [1, 0]
 
 
 def test_successful_keeps_only_successful_episodes():
-    demos = _demos([("a", 0, 0, 0, 0, 1, -1.0, True), ("a", 0, 1, 1, 1, 1, 10.0, True),
-                    ("a", 1, 0, 0, 0, 0, -1.0, False), ("b", 0, 0, 2, 1, 1, -1.0, True)],
-                   success=True)
+    demos = _demos(
+        [
+            ("a", 0, 0, 0, 0, 1, -1.0, True),
+            ("a", 0, 1, 1, 1, 1, 10.0, True),
+            ("a", 1, 0, 0, 0, 0, -1.0, False),
+            ("b", 0, 0, 2, 1, 1, -1.0, True),
+        ],
+        success=True,
+    )
     kept = demos.successful()
     assert list(zip(kept.table["teacher"], kept.table["episode"], strict=True)) == [
-        ("a", 0), ("a", 0), ("b", 0)]
+        ("a", 0),
+        ("a", 0),
+        ("b", 0),
+    ]
     assert kept.table.index.tolist() == [0, 1, 2]
     unknown = _demos([("a", 0, 0, 0, 0, 1, -1.0, None)], success=True)
     assert len(unknown.successful()) == 1  # success unknown: nothing to filter on
@@ -96,15 +112,17 @@ def test_successful_keeps_only_successful_episodes():
 
 def test_drop_idle_drops_only_redundant_idle_samples():
     idle = 0
-    demos = _demos([
-        ("a", 0, 0, 2, 0, idle, 0.0),  # first sample of the episode: kept
-        ("a", 0, 1, 2, 0, idle, 0.0),  # idle, same state as before: redundant
-        ("a", 0, 2, 2, 0, idle, 0.0),  # still thinking: redundant
-        ("a", 0, 3, 2, 0, 1, 0.0),     # same state but a key pressed: kept
-        ("a", 0, 4, 3, 1, idle, 0.0),  # idle but the state changed: kept
-        ("a", 1, 0, 3, 1, idle, 0.0),  # same state as the last one, but a new episode: kept
-        ("b", 1, 0, 3, 1, idle, 0.0),  # same state and episode number, other teacher: kept
-    ])
+    demos = _demos(
+        [
+            ("a", 0, 0, 2, 0, idle, 0.0),  # first sample of the episode: kept
+            ("a", 0, 1, 2, 0, idle, 0.0),  # idle, same state as before: redundant
+            ("a", 0, 2, 2, 0, idle, 0.0),  # still thinking: redundant
+            ("a", 0, 3, 2, 0, 1, 0.0),  # same state but a key pressed: kept
+            ("a", 0, 4, 3, 1, idle, 0.0),  # idle but the state changed: kept
+            ("a", 1, 0, 3, 1, idle, 0.0),  # same state as the last one, but a new episode: kept
+            ("b", 1, 0, 3, 1, idle, 0.0),  # same state and episode number, other teacher: kept
+        ]
+    )
     kept = demos.drop_idle(idle)
     assert kept.table["step"].tolist() == [0, 3, 4, 0, 0]
     assert kept.table["teacher"].tolist() == ["a", "a", "a", "a", "b"]
@@ -113,17 +131,31 @@ def test_drop_idle_drops_only_redundant_idle_samples():
 
 def test_drop_idle_with_keep_cuts_long_pauses_to_their_first_samples():
     idle = 0
-    rows = [("a", 0, k, k % 5, 0, a, 0.0) for k, a in enumerate([idle, idle, idle, 1, idle, idle,
-                                                               idle, idle, 1])]
-    rows += [("a", 1, 0, 0, 1, idle, 0.0), ("a", 1, 1, 1, 1, idle, 0.0),  # a new run
-             ("b", 1, 0, 2, 1, idle, 0.0)]
+    rows = [
+        ("a", 0, k, k % 5, 0, a, 0.0)
+        for k, a in enumerate([idle, idle, idle, 1, idle, idle, idle, idle, 1])
+    ]
+    rows += [
+        ("a", 1, 0, 0, 1, idle, 0.0),
+        ("a", 1, 1, 1, 1, idle, 0.0),  # a new run
+        ("b", 1, 0, 2, 1, idle, 0.0),
+    ]
     demos = _demos(rows)
     assert len(demos.drop_idle(idle)) == len(demos)  # the state changes every step
     kept = demos.drop_idle(idle, keep=2)
-    assert list(zip(kept.table["teacher"], kept.table["episode"], kept.table["step"],
-                    strict=True)) == [("a", 0, 0), ("a", 0, 1), ("a", 0, 3), ("a", 0, 4),
-                                      ("a", 0, 5), ("a", 0, 8), ("a", 1, 0), ("a", 1, 1),
-                                      ("b", 1, 0)]
+    assert list(
+        zip(kept.table["teacher"], kept.table["episode"], kept.table["step"], strict=True)
+    ) == [
+        ("a", 0, 0),
+        ("a", 0, 1),
+        ("a", 0, 3),
+        ("a", 0, 4),
+        ("a", 0, 5),
+        ("a", 0, 8),
+        ("a", 1, 0),
+        ("a", 1, 1),
+        ("b", 1, 0),
+    ]
     assert len(demos.drop_idle(idle, keep=1)) == 6
     busy = _demos([("a", 0, 0, 1, 0, 1, 0.0), ("a", 0, 1, 1, 0, 1, 0.0)])
     assert len(busy.drop_idle(idle, keep=2)) == 2  # no idle sample at all
@@ -152,7 +184,8 @@ def _malformed(case: str, recorded: Demonstrations, tmp_path) -> bytes:
     meta, header, rows = _csv_lines(recorded, tmp_path)
     text = {
         "missing column": lambda: "\n".join(
-            [meta, header.replace(",lamp", ""), *[_drop(r, 4) for r in rows]]),
+            [meta, header.replace(",lamp", ""), *[_drop(r, 4) for r in rows]]
+        ),
         "value outside range": lambda: "\n".join([meta, header, *_set(rows, 3, 3, "7")]),
         "negative value": lambda: "\n".join([meta, header, *_set(rows, 2, 3, "-1")]),
         "non-integer value": lambda: "\n".join([meta, header, *_set(rows, 4, 4, "1.5")]),
@@ -160,10 +193,12 @@ def _malformed(case: str, recorded: Demonstrations, tmp_path) -> bytes:
         "empty file": lambda: "",
         "header only": lambda: "\n".join([meta, header]) + "\n",
         "unknown feature": lambda: "\n".join(
-            [meta, header.replace("lamp,", "lamp,wind,"), *[_insert(r, 5, "0") for r in rows]]),
+            [meta, header.replace("lamp,", "lamp,wind,"), *[_insert(r, 5, "0") for r in rows]]
+        ),
         "bad metadata line": lambda: "\n".join([meta[:-8], header, *rows]),
         "metadata without features": lambda: "\n".join(
-            [META_PREFIX + '{"domain": "x"}', header, *rows]),
+            [META_PREFIX + '{"domain": "x"}', header, *rows]
+        ),
         "ragged row": lambda: "\n".join([meta, header, rows[0], rows[1] + ",9", *rows[2:]]),
     }
     if case == "garbage binary":
@@ -173,7 +208,7 @@ def _malformed(case: str, recorded: Demonstrations, tmp_path) -> bytes:
 
 def _drop(row: str, col: int) -> str:
     cells = row.split(",")
-    return ",".join(cells[:col] + cells[col + 1:])
+    return ",".join(cells[:col] + cells[col + 1 :])
 
 
 def _insert(row: str, col: int, value: str) -> str:
@@ -246,15 +281,17 @@ def test_malformed_parquet_files(recorded, tmp_path):
     }
     for name, (content, _) in cases.items():
         (tmp_path / name).write_bytes(content)
-    pq.write_table(table.replace_schema_metadata({b"afd_bench": b"{oops"}),
-                   tmp_path / "badmeta.parquet")
+    pq.write_table(
+        table.replace_schema_metadata({b"afd_bench": b"{oops"}), tmp_path / "badmeta.parquet"
+    )
     cases["badmeta.parquet"] = (None, "metadata in the Parquet schema is not valid JSON")
     pq.write_table(table.drop(["lamp"]), tmp_path / "nolamp.parquet")
     cases["nolamp.parquet"] = (None, "missing feature column 'lamp'")
     bad = recorded.table.copy()
     bad.loc[6, "position"] = 9
-    Demonstrations(bad, recorded.feature_names, recorded.cardinalities,
-                   recorded.action_names, recorded.domain).write(tmp_path / "range.parquet")
+    Demonstrations(
+        bad, recorded.feature_names, recorded.cardinalities, recorded.action_names, recorded.domain
+    ).write(tmp_path / "range.parquet")
     cases["range.parquet"] = (None, "row 7, column 'position': value 9 is outside")
     for name, (_, expected) in cases.items():
         path = tmp_path / name

@@ -57,8 +57,7 @@ def test_seeded_from_the_task_and_reproducible():
     a = DirectLfD().learn(corridor_task(features=None, seed=3))
     b = DirectLfD().learn(corridor_task(features=None, seed=3))
     assert a.info["random_state"] == b.info["random_state"]
-    assert DirectLfD(random_state=5).learn(corridor_task(features=None)).info[
-        "random_state"] == 5
+    assert DirectLfD(random_state=5).learn(corridor_task(features=None)).info["random_state"] == 5
     assert a.curve[0].metric == b.curve[0].metric
 
 
@@ -66,7 +65,11 @@ def test_parameters_reach_the_tree():
     shallow = DirectLfD(max_depth=1, min_samples_leaf=5).learn(corridor_task(features=None))
     assert shallow.policy_size <= 2
     assert DirectLfD(max_depth=1).get_params() == {
-        "tree": "cart", "min_samples_leaf": None, "max_depth": 1, "random_state": None}
+        "tree": "cart",
+        "min_samples_leaf": None,
+        "max_depth": 1,
+        "random_state": None,
+    }
     c45 = DirectLfD(tree="c45", max_depth=1).learn(corridor_task(features=None))
     assert c45.policy_size <= 5 and c45.info["tree"] == "c45"
 

@@ -18,8 +18,9 @@ from afd_bench.plugins import PluginLoadWarning, collect, make_plugin_manager
 DOC = Path(__file__).resolve().parents[1] / "docs" / "plugins.md"
 TEXT = DOC.read_text(encoding="utf-8")
 SPEC_MARK = f"{hookspecs.PROJECT}_spec"
-HOOKS = {name: fn for name, fn in vars(hookspecs).items()
-         if callable(fn) and hasattr(fn, SPEC_MARK)}
+HOOKS = {
+    name: fn for name, fn in vars(hookspecs).items() if callable(fn) and hasattr(fn, SPEC_MARK)
+}
 
 
 def _builtin_entries():
@@ -29,8 +30,12 @@ def _builtin_entries():
 
 
 def test_there_are_hooks_to_document():
-    assert {"afd_register_domains", "afd_register_selectors", "afd_register_solvers",
-            "afd_register_suites"} <= set(HOOKS)
+    assert {
+        "afd_register_domains",
+        "afd_register_selectors",
+        "afd_register_solvers",
+        "afd_register_suites",
+    } <= set(HOOKS)
 
 
 @pytest.mark.parametrize("name", sorted(HOOKS))

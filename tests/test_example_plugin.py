@@ -33,21 +33,30 @@ def _require_afd_bench_installed() -> None:
         return
     except md.PackageNotFoundError:
         pass
-    pytest.fail("this test installs a plugin next to an installed afd_bench, but afd-bench is "
-                "not installed in this environment: run `pip install -e .` (or "
-                "`pip install \".[test]\"`) in the repository root first", pytrace=False)
+    pytest.fail(
+        "this test installs a plugin next to an installed afd_bench, but afd-bench is "
+        "not installed in this environment: run `pip install -e .` (or "
+        '`pip install ".[test]"`) in the repository root first',
+        pytrace=False,
+    )
 
 
 def _run(cmd: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("AFD_BENCH_DISABLE_PLUGINS", "PYTHONPATH", "PYTHONHOME")}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("AFD_BENCH_DISABLE_PLUGINS", "PYTHONPATH", "PYTHONHOME")
+    }
     env["PYTHONDONTWRITEBYTECODE"] = "1"  # leave no __pycache__ in the example's folder
-    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout, check=False)
+    proc = subprocess.run(
+        cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, check=False
+    )
     if proc.returncode != 0:
-        pytest.fail(f"{' '.join(cmd[1:])} failed with exit code {proc.returncode}\n"
-                    f"--- stdout\n{proc.stdout[-4000:]}\n--- stderr\n{proc.stderr[-4000:]}",
-                    pytrace=False)
+        pytest.fail(
+            f"{' '.join(cmd[1:])} failed with exit code {proc.returncode}\n"
+            f"--- stdout\n{proc.stdout[-4000:]}\n--- stderr\n{proc.stderr[-4000:]}",
+            pytrace=False,
+        )
     return proc
 
 
@@ -56,22 +65,40 @@ def plugin_python(tmp_path_factory) -> Path:
     """The python of a new venv that sees this environment and has the example installed."""
     _require_afd_bench_installed()
     if importlib.util.find_spec("hatchling") is None:
-        pytest.fail("building the example plugin without network needs hatchling in this "
-                    "environment: pip install hatchling", pytrace=False)
+        pytest.fail(
+            "building the example plugin without network needs hatchling in this "
+            "environment: pip install hatchling",
+            pytrace=False,
+        )
     where = tmp_path_factory.mktemp("plugin-env")
     env_dir = where / "venv"
     venv.EnvBuilder(system_site_packages=True, with_pip=False).create(env_dir)
     python = env_dir / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
-    site_dir = _run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
-                    where).stdout.strip()
+    site_dir = _run(
+        [str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"], where
+    ).stdout.strip()
     if sys.prefix != sys.base_prefix:
         # A venv made from a venv sees the *base* interpreter's packages only; chain it to
         # this environment (processing its .pth files, so editable installs work too).
         parents = sorted({sysconfig.get_path("purelib"), sysconfig.get_path("platlib")})
         (Path(site_dir) / "_afd_bench_parent_env.pth").write_text(
-            "import site; " + "; ".join(f"site.addsitedir({p!r})" for p in parents) + "\n")
-    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-build-isolation",
-          "--no-index", "--disable-pip-version-check", "--quiet", str(EXAMPLE)], where)
+            "import site; " + "; ".join(f"site.addsitedir({p!r})" for p in parents) + "\n"
+        )
+    _run(
+        [
+            str(python),
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "--disable-pip-version-check",
+            "--quiet",
+            str(EXAMPLE),
+        ],
+        where,
+    )
     return python
 
 
@@ -110,11 +137,33 @@ def test_installed_plugin_is_listed_with_its_distribution(plugin_python, tmp_pat
 
 def test_installed_plugin_runs_in_a_comparison(plugin_python, tmp_path):
     out_dir = tmp_path / "results"
-    _run([str(plugin_python), "-m", "afd_bench", "compare", "--domain", "pong",
-          "--selectors", "variance,spread", "--solvers", "mc", "--seeds", "1", "--scale",
-          "quick", "--set", "budget.episodes=100", "-o", str(out_dir)], tmp_path)
-    report = _run([str(plugin_python), "-m", "afd_bench", "report", str(out_dir),
-                   "--format", "json"], tmp_path).stdout
+    _run(
+        [
+            str(plugin_python),
+            "-m",
+            "afd_bench",
+            "compare",
+            "--domain",
+            "pong",
+            "--selectors",
+            "variance,spread",
+            "--solvers",
+            "mc",
+            "--seeds",
+            "1",
+            "--scale",
+            "quick",
+            "--set",
+            "budget.episodes=100",
+            "-o",
+            str(out_dir),
+        ],
+        tmp_path,
+    )
+    report = _run(
+        [str(plugin_python), "-m", "afd_bench", "report", str(out_dir), "--format", "json"],
+        tmp_path,
+    ).stdout
     runs = {r["selector"]: r for r in _json_objects(report)}
     assert sorted(runs) == ["spread", "variance"], report
     for run in runs.values():
@@ -123,13 +172,20 @@ def test_installed_plugin_runs_in_a_comparison(plugin_python, tmp_path):
         # Pong's five features all vary in the demonstrations: the controls keep them all.
         assert run["n_selected"] == len(run["selected_features"]) == 5
     # spread is written to scikit-learn's plain fit(X, y): no groups or episodes reach it
-    out = _run([str(plugin_python), "-m", "afd_bench", "describe", "selector", "spread",
-                "--json"], tmp_path).stdout
+    out = _run(
+        [str(plugin_python), "-m", "afd_bench", "describe", "selector", "spread", "--json"],
+        tmp_path,
+    ).stdout
     assert json.loads(out)["parameters"] == [
-        {"name": "min_values", "default": 2,
-         "doc": "the fewest distinct values a kept feature takes (an integer >= 1)."}]
+        {
+            "name": "min_values",
+            "default": 2,
+            "doc": "the fewest distinct values a kept feature takes (an integer >= 1).",
+        }
+    ]
 
 
 def test_plugin_authors_tests_pass_against_the_installed_plugin(plugin_python):
-    _run([str(plugin_python), "-P", "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"],
-         EXAMPLE)
+    _run(
+        [str(plugin_python), "-P", "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"], EXAMPLE
+    )

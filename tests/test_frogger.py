@@ -292,8 +292,9 @@ def test_a_tracking_teacher_sees_a_car_beside_the_frog_without_delay():
     # the frog waits in lane 4 under a lane full of cars; a car comes at it along its lane
     def play(pausing=False, **params):
         env, obs = start((4, 4), {3: ("L", [3, 4, 5, 6, 7]), 4: ("R", [2])})
-        player = FT.FroggerPlayer(FT.HumanModel(lag=(0, 0, 1), **{**QUIET, **params}),
-                                  np.random.default_rng(0))
+        player = FT.FroggerPlayer(
+            FT.HumanModel(lag=(0, 0, 1), **{**QUIET, **params}), np.random.default_rng(0)
+        )
         player.pause = 50 if pausing else 0  # in the middle of a long pause
         actions, info = [], {}
         for _ in range(2):
@@ -319,8 +320,9 @@ def test_a_runner_runs_ahead_of_the_car_it_tracks(direction, car, escape):
     # screen still shows that car three cells away, yet it runs away from the car it tracks,
     # on either side (it once ran into a car coming from the right)
     env, obs = start((4, 4), {3: ("L", [3, 4, 5, 6, 7]), 4: (direction, [car])})
-    player = FT.FroggerPlayer(FT.HumanModel(lag=(0, 0, 1), dodge="run", **QUIET),
-                              np.random.default_rng(0))
+    player = FT.FroggerPlayer(
+        FT.HumanModel(lag=(0, 0, 1), dodge="run", **QUIET), np.random.default_rng(0)
+    )
     actions, done = [], False
     for _ in range(3):
         actions.append(player.act(obs))
@@ -337,14 +339,18 @@ def test_extrapolating_moves_the_cars_not_the_frog():
 
 def binomial_band(p_lo, p_hi, n, z=3.0):
     """The band widened by z binomial standard errors at its edges."""
-    return (p_lo - z * math.sqrt(p_lo * (1 - p_lo) / n),
-            p_hi + z * math.sqrt(p_hi * (1 - p_hi) / n))
+    return (
+        p_lo - z * math.sqrt(p_lo * (1 - p_lo) / n),
+        p_hi + z * math.sqrt(p_hi * (1 - p_hi) / n),
+    )
 
 
 def teacher_rates(n, offset):
     env = Frogger()
-    return {t.name: evaluate(env, TeacherPolicy((t,), env), range(offset, offset + n)).success_rate
-            for t in env.teachers()}
+    return {
+        t.name: evaluate(env, TeacherPolicy((t,), env), range(offset, offset + n)).success_rate
+        for t in env.teachers()
+    }
 
 
 def test_each_teacher_wins_like_the_papers_humans():
@@ -385,8 +391,10 @@ def teachers_demos(seed):
     """The all-teachers demo set of ``seed``, as a suite run gets it."""
     from afd_bench.experiment import RunSpec, resolve_demos
 
-    return resolve_demos(RunSpec(domain="frogger", selector="all", solver="teacher",
-                                 demos="all", seed=seed), Frogger())
+    return resolve_demos(
+        RunSpec(domain="frogger", selector="all", solver="teacher", demos="all", seed=seed),
+        Frogger(),
+    )
 
 
 def kept_features(selector, demos, **params):

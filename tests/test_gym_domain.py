@@ -46,9 +46,15 @@ def test_mc_solves_deterministic_frozen_lake():
 
     from afd_bench.experiment import RunSpec, run
 
-    spec = RunSpec(domain="gym:FrozenLake-v1", selector="all", solver="mc", demos="none",
-                   domain_params={"make_kwargs": {"is_slippery": False}, "gamma": 0.95},
-                   budget={"episodes": 3000}, evaluation={"every": 50, "episodes": 1})
+    spec = RunSpec(
+        domain="gym:FrozenLake-v1",
+        selector="all",
+        solver="mc",
+        demos="none",
+        domain_params={"make_kwargs": {"is_slippery": False}, "gamma": 0.95},
+        budget={"episodes": 3000},
+        evaluation={"every": 50, "episodes": 1},
+    )
     result = run(spec)
     assert result.status == "ok", result.error
     assert result.metrics["final_mean"] == pytest.approx(1.0)

@@ -18,9 +18,10 @@ def softmax_problem(seed=0, n=400):
     """Three classes whose logits depend on a few one-hot columns of six 3-valued features."""
     rng = np.random.default_rng(seed)
     X = rng.integers(0, 3, (n, 6))
-    logits = np.stack([1.5 * (X[:, 0] == 1),
-                       1.2 * (X[:, 1] == 2) - 0.8 * (X[:, 0] == 0),
-                       0.5 * (X[:, 2] > 0)], axis=1)
+    logits = np.stack(
+        [1.5 * (X[:, 0] == 1), 1.2 * (X[:, 1] == 2) - 0.8 * (X[:, 0] == 0), 0.5 * (X[:, 2] > 0)],
+        axis=1,
+    )
     prob = np.exp(logits)
     prob /= prob.sum(axis=1, keepdims=True)
     y = (rng.random(n)[:, None] > np.cumsum(prob, axis=1)).sum(axis=1)
@@ -70,8 +71,9 @@ def test_solver_matches_sklearn_saga(C):
     Z, y = softmax_problem()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        ref = LogisticRegression(C=C, l1_ratio=1.0, solver="saga", tol=1e-10, max_iter=20000,
-                                 random_state=0).fit(Z, y)
+        ref = LogisticRegression(
+            C=C, l1_ratio=1.0, solver="saga", tol=1e-10, max_iter=20000, random_state=0
+        ).fit(Z, y)
     data = Design(Z, y, 3)
     sol = fit_l1_multinomial(data, C, tol=1e-6)
     ours = objective(data, C, sol.coef, sol.intercept)
@@ -79,8 +81,9 @@ def test_solver_matches_sklearn_saga(C):
     assert ours == pytest.approx(theirs, rel=1e-7)
     assert 0 < np.count_nonzero(sol.coef) < sol.coef.size
     assert kept_features(sol.coef) == kept_features(ref.coef_.T)
-    np.testing.assert_allclose(probabilities(Z, sol.coef, sol.intercept),
-                               ref.predict_proba(Z), atol=1e-4)
+    np.testing.assert_allclose(
+        probabilities(Z, sol.coef, sol.intercept), ref.predict_proba(Z), atol=1e-4
+    )
 
 
 def test_solver_warm_start_and_weights_agree():
@@ -90,18 +93,32 @@ def test_solver_warm_start_and_weights_agree():
     start = fit_l1_multinomial(data, 0.05, tol=1e-6)
     warm = fit_l1_multinomial(data, 0.3, start.coef, start.intercept, tol=1e-6)
     assert objective(data, 0.3, warm.coef, warm.intercept) == pytest.approx(
-        objective(data, 0.3, cold.coef, cold.intercept), rel=1e-8)
-    np.testing.assert_allclose(probabilities(Z, warm.coef, warm.intercept),
-                               probabilities(Z, cold.coef, cold.intercept), atol=1e-5)
+        objective(data, 0.3, cold.coef, cold.intercept), rel=1e-8
+    )
+    np.testing.assert_allclose(
+        probabilities(Z, warm.coef, warm.intercept),
+        probabilities(Z, cold.coef, cold.intercept),
+        atol=1e-5,
+    )
     # each row twice == each row once with weight 2 (the penalty then weighs half as much)
-    twice = fit_l1_multinomial(Design(sp.vstack([Z, Z]).tocsr(), np.concatenate([y, y]), 3),
-                               0.3, tol=1e-6)
-    weighted = fit_l1_multinomial(Design(Z, y, 3, sample_weight=np.full(len(y), 2.0)), 0.3,
-                                  tol=1e-6)
-    np.testing.assert_allclose(probabilities(Z, twice.coef, twice.intercept),
-                               probabilities(Z, weighted.coef, weighted.intercept), atol=1e-5)
-    assert np.abs(probabilities(Z, twice.coef, twice.intercept)
-                  - probabilities(Z, cold.coef, cold.intercept)).max() > 1e-3
+    twice = fit_l1_multinomial(
+        Design(sp.vstack([Z, Z]).tocsr(), np.concatenate([y, y]), 3), 0.3, tol=1e-6
+    )
+    weighted = fit_l1_multinomial(
+        Design(Z, y, 3, sample_weight=np.full(len(y), 2.0)), 0.3, tol=1e-6
+    )
+    np.testing.assert_allclose(
+        probabilities(Z, twice.coef, twice.intercept),
+        probabilities(Z, weighted.coef, weighted.intercept),
+        atol=1e-5,
+    )
+    assert (
+        np.abs(
+            probabilities(Z, twice.coef, twice.intercept)
+            - probabilities(Z, cold.coef, cold.intercept)
+        ).max()
+        > 1e-3
+    )
 
 
 def test_l1_is_deterministic():
@@ -149,8 +166,12 @@ def test_pong_keeps_the_ball_and_paddle_features():
     from afd_bench.plugins import build
 
     env = build("domain", "pong", {})
-    d = resolve_demos(RunSpec(domain="pong", selector="all", solver="teacher", demos="all",
-                              demo_episodes=23, seed=0), env)
+    d = resolve_demos(
+        RunSpec(
+            domain="pong", selector="all", solver="teacher", demos="all", demo_episodes=23, seed=0
+        ),
+        env,
+    )
     sel = build("selector", "l1", {}).fit(d.X, d.y, groups=d.teachers, episodes=d.episode_ids)
     kept = {d.feature_names[i] for i in np.flatnonzero(sel.get_support())}
     assert set(env.key_features) <= kept, kept

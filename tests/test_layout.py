@@ -24,8 +24,11 @@ SKIP = {"__pycache__", "build", "dist", "afd-results", "node_modules", "venv", "
 
 
 def _visible(path: Path) -> bool:
-    return not path.name.startswith(".") and path.name not in SKIP and not path.name.endswith(
-        ".egg-info")
+    return (
+        not path.name.startswith(".")
+        and path.name not in SKIP
+        and not path.name.endswith(".egg-info")
+    )
 
 
 def _walk(folder: Path):
@@ -77,31 +80,42 @@ def test_subpackages_live_inside_afd_bench():
 
 
 def test_package_data_is_inside_the_package():
-    data = [p.relative_to(ROOT) for p in _walk(ROOT)
-            if p.suffix in (".toml", ".j2", ".jinja", ".jinja2", ".html")
-            and p.name not in ("pyproject.toml", "tox.ini")]
+    data = [
+        p.relative_to(ROOT)
+        for p in _walk(ROOT)
+        if p.suffix in (".toml", ".j2", ".jinja", ".jinja2", ".html")
+        and p.name not in ("pyproject.toml", "tox.ini")
+    ]
     outside = [str(p) for p in data if p.parts[0] not in ("afd_bench", "examples")]
     assert outside == [], f"package data outside afd_bench/: {outside}"
     package = importlib.resources.files("afd_bench")
     assert package.joinpath("suites", "paper.toml").is_file()
-    templates = [t.name for t in package.joinpath("reports", "templates").iterdir()
-                 if t.name.endswith((".j2", ".html"))]
+    templates = [
+        t.name
+        for t in package.joinpath("reports", "templates").iterdir()
+        if t.name.endswith((".j2", ".html"))
+    ]
     assert templates, "no report templates inside afd_bench/reports/templates"
 
 
 def test_wheel_ships_the_package_data_and_nothing_else(tmp_path):
     if importlib.util.find_spec("hatchling") is None:
-        pytest.fail("this test builds the wheel and needs hatchling: pip install hatchling",
-                    pytrace=False)
+        pytest.fail(
+            "this test builds the wheel and needs hatchling: pip install hatchling", pytrace=False
+        )
     from hatchling.builders.wheel import WheelBuilder
 
-    wheel = next(iter(WheelBuilder(str(ROOT)).build(directory=str(tmp_path),
-                                                    versions=["standard"])))
+    wheel = next(
+        iter(WheelBuilder(str(ROOT)).build(directory=str(tmp_path), versions=["standard"]))
+    )
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/")[0] for n in names}
     assert {t for t in tops if not t.endswith(".dist-info")} == {"afd_bench"}
     assert "afd_bench/suites/paper.toml" in names
     assert any(n.startswith("afd_bench/reports/templates/") for n in names)
-    source = {str(p.relative_to(ROOT)).replace("\\", "/") for p in _walk(ROOT / "afd_bench")
-              if p.is_file() and p.suffix != ".pyc"}
+    source = {
+        str(p.relative_to(ROOT)).replace("\\", "/")
+        for p in _walk(ROOT / "afd_bench")
+        if p.is_file() and p.suffix != ".pyc"
+    }
     assert source <= set(names), f"missing from the wheel: {sorted(source - set(names))}"

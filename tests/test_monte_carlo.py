@@ -30,8 +30,9 @@ def test_bad_epsilon_is_a_clear_error():
         MonteCarlo(epsilon=2.0).learn(make_task(TwoStep))
 
 
-@pytest.mark.parametrize("extra", [(), (2**23,), (2**40, 2**40)],
-                         ids=["dense", "hashed-exact", "hashed-digest"])
+@pytest.mark.parametrize(
+    "extra", [(), (2**23,), (2**40, 2**40)], ids=["dense", "hashed-exact", "hashed-digest"]
+)
 def test_values_are_first_visit_discounted_averages(extra):
     result = MonteCarlo().learn(make_task(lambda: TwoStep(extra), episodes=100, stop=False))
     table = result.policy.table

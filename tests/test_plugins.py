@@ -36,9 +36,14 @@ from afd_bench.testing import (
 )
 
 BUILTIN_NAMES = [
-    ("selector", "all"), ("selector", "c45-greedy"),
-    ("solver", "mc"), ("solver", "sarsa-lambda"), ("solver", "direct-lfd"), ("solver", "teacher"),
-    ("domain", "pong"), ("suite", "paper"),
+    ("selector", "all"),
+    ("selector", "c45-greedy"),
+    ("solver", "mc"),
+    ("solver", "sarsa-lambda"),
+    ("solver", "direct-lfd"),
+    ("solver", "teacher"),
+    ("domain", "pong"),
+    ("suite", "paper"),
 ]
 
 
@@ -80,9 +85,16 @@ def with_plugins(*modules: types.ModuleType, entry_points: bool = False) -> P.Pl
 
 
 def _selector(name: str, doc: str = "A test selector.") -> type:
-    return type(f"Sel_{name.replace('-', '_')}", (DemoSelector,), {
-        "name": name, "__doc__": doc, "__module__": "afd_test_classes",
-        "_select": lambda self, X, y, groups, episodes: np.ones(X.shape[1], dtype=bool)})
+    return type(
+        f"Sel_{name.replace('-', '_')}",
+        (DemoSelector,),
+        {
+            "name": name,
+            "__doc__": doc,
+            "__module__": "afd_test_classes",
+            "_select": lambda self, X, y, groups, episodes: np.ones(X.shape[1], dtype=bool),
+        },
+    )
 
 
 def _registers(*names: str):
@@ -124,12 +136,14 @@ def test_builtins_load_without_problems():
 @pytest.mark.parametrize(("kind", "name"), BUILTIN_NAMES)
 def test_every_builtin_name_is_registered(kind, name):
     assert name in _BUILTINS.registry(kind), (
-        f"built-in {kind} {name!r} is missing; registered: {_BUILTINS.registry(kind).names()}")
+        f"built-in {kind} {name!r} is missing; registered: {_BUILTINS.registry(kind).names()}"
+    )
 
 
 def test_entries_are_sorted_and_serialisable():
-    plugins = with_plugins(plugin_module("afd_test_late", afd_register_selectors=_registers(
-        "zz-late", "aa-early")))
+    plugins = with_plugins(
+        plugin_module("afd_test_late", afd_register_selectors=_registers("zz-late", "aa-early"))
+    )
     names = plugins.selectors.names()
     assert names == sorted(names) and {"aa-early", "zz-late"} <= set(names)
     for entry in plugins.entries():
@@ -137,7 +151,8 @@ def test_entries_are_sorted_and_serialisable():
         assert set(data) == {"kind", "name", "summary", "plugin", "package", "version"}
         json.dumps(data)
     assert plugins.selectors.entry("all").to_json()["summary"] == (
-        "Keep every feature: the identity selector behind RL alone and direct LfD.")
+        "Keep every feature: the identity selector behind RL alone and direct LfD."
+    )
 
 
 def test_suite_entries_summarise_the_suite_not_pathlib():
@@ -161,11 +176,14 @@ def test_suite_entries_summarise_the_suite_not_pathlib():
 # ------------------------------------------------------------------------------------------
 # lookups
 # ------------------------------------------------------------------------------------------
-@pytest.mark.parametrize(("getter", "wrong", "closest"), [
-    (P.get_selector, "c45-gredy", "c45-greedy"),
-    (P.get_solver, "teachr", "teacher"),
-    (P.get_domain, "png", "pong"),
-])
+@pytest.mark.parametrize(
+    ("getter", "wrong", "closest"),
+    [
+        (P.get_selector, "c45-gredy", "c45-greedy"),
+        (P.get_solver, "teachr", "teacher"),
+        (P.get_domain, "png", "pong"),
+    ],
+)
 def test_unknown_name_lists_what_exists_and_the_closest(getter, wrong, closest):
     with pytest.raises(UnknownPluginError) as info:
         getter(wrong)
@@ -208,8 +226,11 @@ def test_two_plugins_with_one_name_name_both_origins():
 
 def test_a_plugin_cannot_shadow_a_builtin():
     shadow = plugin_module("afd_test_shadow", afd_register_selectors=_registers("all"))
-    with pytest.raises(DuplicatePluginError, match=r"afd-bench .*afd_bench\.selectors\.basic"
-                                                   r".* and .*afd_test_shadow"):
+    with pytest.raises(
+        DuplicatePluginError,
+        match=r"afd-bench .*afd_bench\.selectors\.basic"
+        r".* and .*afd_test_shadow",
+    ):
         with_plugins(shadow)
 
 
@@ -241,20 +262,28 @@ def entry_point_folder(tmp_path, monkeypatch):
     """A folder on sys.path holding plugin modules: good, raising at import, bad arguments."""
     _write_module(tmp_path, "afd_test_good_plugin", GOOD_PLUGIN)
     _write_module(tmp_path, "afd_test_raising_plugin", 'raise RuntimeError("boom at import")\n')
-    _write_module(tmp_path, "afd_test_badargs_plugin", '''
+    _write_module(
+        tmp_path,
+        "afd_test_badargs_plugin",
+        """
         from afd_bench import hookimpl
 
         @hookimpl
         def afd_register_selectors(reg):
             pass
-    ''')
-    _write_module(tmp_path, "afd_test_misspelled_plugin", '''
+    """,
+    )
+    _write_module(
+        tmp_path,
+        "afd_test_misspelled_plugin",
+        """
         from afd_bench import hookimpl
 
         @hookimpl
         def afd_register_selector(registry):
             pass
-    ''')
+    """,
+    )
     monkeypatch.syspath_prepend(str(tmp_path))
     return tmp_path
 
@@ -273,26 +302,33 @@ def _fake_entry_points(monkeypatch, *pairs: tuple[str, str]) -> list[str]:
 
 
 def test_broken_entry_points_warn_and_the_rest_still_works(entry_point_folder, monkeypatch):
-    _fake_entry_points(monkeypatch, ("missing", "afd_test_no_such_module"),
-                       ("raising", "afd_test_raising_plugin"),
-                       ("badargs", "afd_test_badargs_plugin"),
-                       ("good", "afd_test_good_plugin"))
+    _fake_entry_points(
+        monkeypatch,
+        ("missing", "afd_test_no_such_module"),
+        ("raising", "afd_test_raising_plugin"),
+        ("badargs", "afd_test_badargs_plugin"),
+        ("good", "afd_test_good_plugin"),
+    )
     with pytest.warns(PluginLoadWarning) as record:
         plugins = P.collect(P.make_plugin_manager())
     messages = [str(w.message) for w in record]
-    assert any("'missing'" in m and "afd_test_no_such_module" in m
-               and "ModuleNotFoundError" in m for m in messages), messages
+    assert any(
+        "'missing'" in m and "afd_test_no_such_module" in m and "ModuleNotFoundError" in m
+        for m in messages
+    ), messages
     assert any("'raising'" in m and "RuntimeError: boom at import" in m for m in messages)
     assert any("'badargs'" in m and "PluginValidationError" in m for m in messages)
     assert len([p for p in plugins.problems if "built-in" not in p]) == 3
     assert "good-one" in plugins.selectors
-    assert ({(e.kind, e.name) for e in _BUILTINS.entries()}
-            <= {(e.kind, e.name) for e in plugins.entries()})
+    assert {(e.kind, e.name) for e in _BUILTINS.entries()} <= {
+        (e.kind, e.name) for e in plugins.entries()
+    }
 
 
 def test_duplicate_entry_point_names_keep_the_first(entry_point_folder, monkeypatch):
-    _fake_entry_points(monkeypatch, ("good", "afd_test_good_plugin"),
-                       ("good", "afd_test_raising_plugin"))
+    _fake_entry_points(
+        monkeypatch, ("good", "afd_test_good_plugin"), ("good", "afd_test_raising_plugin")
+    )
     with pytest.warns(PluginLoadWarning, match="'good' is declared twice"):
         plugins = P.collect(P.make_plugin_manager())
     assert "good-one" in plugins.selectors
@@ -306,7 +342,10 @@ def test_entry_point_origin_is_its_distribution(entry_point_folder):
     plugins = P.collect(P.make_plugin_manager())
     origin = plugins.selectors.entry("good-one").origin
     assert (origin.plugin, origin.package, origin.version) == (
-        "afd_test_good_plugin", "afd-test-dist", "2.5")
+        "afd_test_good_plugin",
+        "afd-test-dist",
+        "2.5",
+    )
     assert P.make_plugin_manager().get_plugin("entrypoint:good") is not None
 
 
@@ -329,8 +368,11 @@ def test_misspelled_hook_in_an_installed_plugin_names_its_distribution(entry_poi
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: afd-test-typo\nVersion: 1.0\n")
     (dist / "entry_points.txt").write_text("[afd_bench]\ntypo = afd_test_misspelled_plugin\n")
-    with pytest.raises(P.PluginHookError, match=r"'entrypoint:typo' from afd-test-typo 1\.0 "
-                                                r"implements the unknown hook"):
+    with pytest.raises(
+        P.PluginHookError,
+        match=r"'entrypoint:typo' from afd-test-typo 1\.0 "
+        r"implements the unknown hook",
+    ):
         P.make_plugin_manager()
     P.make_plugin_manager(load_entry_points=False)  # the way out the message suggests
 
@@ -365,13 +407,15 @@ def test_class_without_a_name_is_a_warning():
         registry.add(type("Nameless", (Solver,), {}))
 
     with pytest.warns(PluginLoadWarning, match="has no string 'name' attribute"):
-        plugins = with_plugins(plugin_module("afd_test_nameless",
-                                             afd_register_solvers=afd_register_solvers))
+        plugins = with_plugins(
+            plugin_module("afd_test_nameless", afd_register_solvers=afd_register_solvers)
+        )
     assert "teacher" in plugins.solvers
 
 
-@pytest.mark.parametrize(("value", "loaded"), [("1", False), ("yes", False), ("0", True),
-                                               ("", True)])
+@pytest.mark.parametrize(
+    ("value", "loaded"), [("1", False), ("yes", False), ("0", True), ("", True)]
+)
 def test_disable_env_skips_entry_points(entry_point_folder, monkeypatch, value, loaded):
     calls = _fake_entry_points(monkeypatch, ("good", "afd_test_good_plugin"))
     monkeypatch.setenv(P.DISABLE_ENV, value)
@@ -404,8 +448,12 @@ def test_registered_solver_learns_the_corridor(name):
 # ------------------------------------------------------------------------------------------
 def test_check_domain_passes_the_corridor_and_exercises_truncation():
     report = check_domain(CorridorMDP)
-    assert report == {"domain": "testing-corridor", "episodes": report["episodes"],
-                      "truncation_checked": True, "teachers": ["walker", "wanderer"]}
+    assert report == {
+        "domain": "testing-corridor",
+        "episodes": report["episodes"],
+        "truncation_checked": True,
+        "teachers": ["walker", "wanderer"],
+    }
 
 
 class _WrongSpace(CorridorMDP):
@@ -479,16 +527,19 @@ class _NamesMismatch(CorridorMDP):
     feature_names = ("position", "lamp", "ghost")
 
 
-@pytest.mark.parametrize(("domain", "message"), [
-    (_WrongSpace, "does not match cardinalities"),
-    (_UnseededInstances, "different trajectory on a fresh instance"),
-    (_TimeLimitIsTerminal, "a time-limit cut must be reported as truncated"),
-    (_BadMetric, "metric must be one of return, success_rate, not 'score'"),
-    (_BadTeacher, "teacher 'clumsy' played 2, not an action in 0..1"),
-    (_NoExploringStart, "exploring starts must begin from random states"),
-    (_OutOfRange, "outside its range 0..4"),
-    (_NamesMismatch, "feature_names has 3 names but cardinalities has 2 values"),
-])
+@pytest.mark.parametrize(
+    ("domain", "message"),
+    [
+        (_WrongSpace, "does not match cardinalities"),
+        (_UnseededInstances, "different trajectory on a fresh instance"),
+        (_TimeLimitIsTerminal, "a time-limit cut must be reported as truncated"),
+        (_BadMetric, "metric must be one of return, success_rate, not 'score'"),
+        (_BadTeacher, "teacher 'clumsy' played 2, not an action in 0..1"),
+        (_NoExploringStart, "exploring starts must begin from random states"),
+        (_OutOfRange, "outside its range 0..4"),
+        (_NamesMismatch, "feature_names has 3 names but cardinalities has 2 values"),
+    ],
+)
 def test_check_domain_catches_broken_domains(domain, message):
     with pytest.raises(ContractViolation) as info:
         check_domain(domain)
@@ -524,8 +575,11 @@ class _OverwritesParams(DemoSelector):
 
 
 def test_check_selector_catches_a_selector_that_misses_the_relevant_features():
-    with pytest.raises(ContractViolation, match=r"selector 'first-only': missed the relevant "
-                                                r"feature\(s\) \['paddle', 'ball'\]"):
+    with pytest.raises(
+        ContractViolation,
+        match=r"selector 'first-only': missed the relevant "
+        r"feature\(s\) \['paddle', 'ball'\]",
+    ):
         check_selector(_FirstOnly)
 
 
@@ -566,8 +620,11 @@ class _CorridorMC(Solver):
             visited, first = [], True
             while True:
                 row = table.row(table.abstraction.key(obs))
-                a = (int(rng.integers(table.n_actions)) if first
-                     else choose(table.q[row], table.n_actions, rng, self.epsilon))
+                a = (
+                    int(rng.integers(table.n_actions))
+                    if first
+                    else choose(table.q[row], table.n_actions, rng, self.epsilon)
+                )
                 first = False
                 obs, reward, term, trunc, _ = env.step(a)
                 visited.append((row, a, reward))
@@ -594,10 +651,16 @@ def test_check_solver_passes_a_learning_solver():
     assert result.curve[-1].metric == CorridorMDP.max_return
 
 
-@pytest.mark.parametrize(("params", "message"), [
-    ({"skip_loop": True}, "no learning curve; report it through afd_bench.evaluation.train_loop"),
-    ({"update": False}, "did not learn the corridor"),
-])
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        (
+            {"skip_loop": True},
+            "no learning curve; report it through afd_bench.evaluation.train_loop",
+        ),
+        ({"update": False}, "did not learn the corridor"),
+    ],
+)
 def test_check_solver_catches_broken_solvers(params, message):
     with pytest.raises(ContractViolation) as info:
         check_solver(_CorridorMC, episodes=200, **params)

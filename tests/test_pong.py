@@ -209,7 +209,8 @@ def test_direct_lfd_does_clearly_worse_than_the_teacher(teacher_figures):
 
 def test_selector_keeps_ball_x_and_drops_opponent_y(teacher_figures):
     _, _, _, demos = teacher_figures
-    sel = get_selector("c45-greedy").fit(demos.X, demos.y, groups=demos.teachers,
-                                         episodes=demos.episode_ids)
+    sel = get_selector("c45-greedy").fit(
+        demos.X, demos.y, groups=demos.teachers, episodes=demos.episode_ids
+    )
     kept = set(np.asarray(Pong.feature_names)[sel.get_support()])
     assert kept == set(Pong.key_features)

@@ -61,8 +61,9 @@ def check_in_flight_order(events, workers):
 
 
 # -- events -----------------------------------------------------------------------------------
-def test_pool_names_runs_in_flight_before_they_finish(toy_plugin, tmp_path, fast_ticks,
-                                                      monkeypatch):
+def test_pool_names_runs_in_flight_before_they_finish(
+    toy_plugin, tmp_path, fast_ticks, monkeypatch
+):
     monkeypatch.setenv("COLUMNS", "250")
     specs = toy_specs()
     events, plain, terminal = [], io.StringIO(), Terminal()
@@ -95,8 +96,11 @@ def test_pool_names_runs_in_flight_before_they_finish(toy_plugin, tmp_path, fast
     assert [line[:14] for line in done] == [f"[{k}/6] ok      " for k in range(1, 7)]
     assert {line[14:].split(": ")[0] for line in done} == {describe(s) for s in specs}
     still = [line for line in lines if line.startswith("still running: ")]
-    assert any(line.startswith("still running: 0/6 done | ") and line.endswith(
-        f" | 2 running: {describe(specs[0])}, {describe(specs[1])}") for line in still)
+    assert any(
+        line.startswith("still running: 0/6 done | ")
+        and line.endswith(f" | 2 running: {describe(specs[0])}, {describe(specs[1])}")
+        for line in still
+    )
 
     # A terminal: the live line counts the runs in flight; the same permanent lines.
     text = terminal.getvalue()
@@ -117,8 +121,9 @@ def test_serial_and_dask_report_runs_in_flight(toy_plugin, tmp_path, fast_ticks)
     kinds = [e["event"] for e in events]
     assert kinds[:2] == ["start", "run_start"] and events[1]["in_flight"] == [specs[0]]
     events = []
-    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2,
-                            dashboard_address=None) as client:
+    with distributed.Client(
+        processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None
+    ) as client:
         assert compare(specs, tmp_path / "dask", dask=client, progress=events.append).ok
     started, finished = check_in_flight_order(events, workers=2)
     assert started == finished == {s.run_id for s in specs}
@@ -128,17 +133,25 @@ def test_serial_and_dask_report_runs_in_flight(toy_plugin, tmp_path, fast_ticks)
 def test_interrupted_message_names_runs_in_flight(toy_plugin):
     specs = toy_specs()
     assert str(CompareInterrupted(4, 6)) == (
-        "interrupted; 4 runs saved; run the same command again to resume")
+        "interrupted; 4 runs saved; run the same command again to resume"
+    )
     one = CompareInterrupted(4, 6, specs[:1])
-    assert str(one) == ("interrupted; 4 runs saved; run the same command again to resume; "
-                        "1 run in flight was stopped: line / AfD toy / demos all / seed 0")
+    assert str(one) == (
+        "interrupted; 4 runs saved; run the same command again to resume; "
+        "1 run in flight was stopped: line / AfD toy / demos all / seed 0"
+    )
     two = CompareInterrupted(3, 6, specs[2:4])
     assert (two.exit_code, two.saved, two.total, two.in_flight) == (130, 3, 6, specs[2:4])
-    assert str(two).endswith("; 2 runs in flight were stopped: line / RL alone (toy) / demos "
-                             "all / seed 0, line / RL alone (toy) / demos all / seed 1")
+    assert str(two).endswith(
+        "; 2 runs in flight were stopped: line / RL alone (toy) / demos "
+        "all / seed 0, line / RL alone (toy) / demos all / seed 1"
+    )
     many = CompareInterrupted(0, 20, specs * 2)
-    assert str(many).endswith(f"stopped: {describe(specs[0])}, " + ", ".join(
-        describe(s) for s in (specs * 2)[1:10]) + " and 2 more")
+    assert str(many).endswith(
+        f"stopped: {describe(specs[0])}, "
+        + ", ".join(describe(s) for s in (specs * 2)[1:10])
+        + " and 2 more"
+    )
 
 
 def test_ctrl_c_with_workers_names_the_runs_they_held(toy_plugin, tmp_path, fast_ticks):
@@ -159,11 +172,11 @@ def test_ctrl_c_with_workers_names_the_runs_they_held(toy_plugin, tmp_path, fast
     assert (err.value.exit_code, err.value.saved, err.value.total) == (130, saved, 6)
     assert err.value.in_flight == stopped
     message = str(err.value)
-    assert message.startswith(f"interrupted; {saved} runs saved; run the same command again "
-                              "to resume; ")
+    assert message.startswith(
+        f"interrupted; {saved} runs saved; run the same command again to resume; "
+    )
     assert all(describe(s) in message for s in stopped)
-    assert events[-1] == {"event": "interrupted", "saved": saved, "total": 6,
-                          "in_flight": stopped}
+    assert events[-1] == {"event": "interrupted", "saved": saved, "total": 6, "in_flight": stopped}
     with Store(tmp_path) as store:
         assert len(store) == saved
     summary = compare(specs, tmp_path)
@@ -176,17 +189,32 @@ def test_ctrl_c_inside_a_run_names_it(toy_plugin, tmp_path):
     with pytest.raises(CompareInterrupted) as err:
         compare(specs, tmp_path)
     assert err.value.saved == 1 and err.value.in_flight == [specs[1]]
-    assert str(err.value).endswith("1 run in flight was stopped: line / AfD toy / demos all / "
-                                   "seed 1")
+    assert str(err.value).endswith(
+        "1 run in flight was stopped: line / AfD toy / demos all / seed 1"
+    )
 
 
 # -- the printer ------------------------------------------------------------------------------
 def done_event(spec, done, seconds=10.0):
-    result = RunResult(spec=spec, status="ok",
-                       metrics={"metric": "return", "final_mean": 1.0, "episodes": 30,
-                                "n_selected": 1, "wall_seconds": seconds})
-    return {"event": "run_done", "result": result, "done": done, "todo": 6, "skipped": 0,
-            "total": 6}
+    result = RunResult(
+        spec=spec,
+        status="ok",
+        metrics={
+            "metric": "return",
+            "final_mean": 1.0,
+            "episodes": 30,
+            "n_selected": 1,
+            "wall_seconds": seconds,
+        },
+    )
+    return {
+        "event": "run_done",
+        "result": result,
+        "done": done,
+        "todo": 6,
+        "skipped": 0,
+        "total": 6,
+    }
 
 
 def test_plain_lines_and_still_running_every_interval(toy_plugin):
@@ -202,8 +230,10 @@ def test_plain_lines_and_still_running_every_interval(toy_plugin):
     clock.t += 31
     printer({"event": "tick", "in_flight": specs[:2], "elapsed": 61, "workers": 2})
     lines = out.getvalue().splitlines()
-    assert lines[1] == ("still running: 0/6 done | 1:01 elapsed | time left unknown yet | "
-                        f"2 running: {describe(specs[0])}, {describe(specs[1])}")
+    assert lines[1] == (
+        "still running: 0/6 done | 1:01 elapsed | time left unknown yet | "
+        f"2 running: {describe(specs[0])}, {describe(specs[1])}"
+    )
     clock.t += 1
     printer({"event": "tick", "in_flight": specs[:2], "elapsed": 62, "workers": 2})
     assert len(out.getvalue().splitlines()) == 2  # at most one line per interval
@@ -211,16 +241,17 @@ def test_plain_lines_and_still_running_every_interval(toy_plugin):
     printer({"event": "run_start", "spec": specs[2], "in_flight": specs[1:3]})
     assert out.getvalue().splitlines()[2] == (
         "[1/6] ok      line / AfD toy / demos all / seed 0: 1.0 return after 30 episodes, "
-        "1 feature, 62.0 s")
+        "1 feature, 62.0 s"
+    )
     clock.t += 60
     printer({"event": "tick", "in_flight": specs[1:3], "elapsed": 122, "workers": 2})
     # The finished run took 62 s (its wall_seconds); of the runs in flight one ran longer, the
     # other has 2 s left; 3 runs not started: (0 + 2 + 3 * 62) / 2 workers = 94 s.
     assert out.getvalue().splitlines()[3] == (
         "still running: 1/6 done | 2:02 elapsed | about 1:34 left | "
-        f"2 running: {describe(specs[1])}, {describe(specs[2])}")
+        f"2 running: {describe(specs[1])}, {describe(specs[2])}"
+    )
     assert ESC not in out.getvalue() and "\r" not in out.getvalue()
-
 
 
 def test_live_line_in_process(toy_plugin, tmp_path, fast_ticks, monkeypatch):

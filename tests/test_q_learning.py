@@ -18,22 +18,34 @@ Treadmill = treadmill(3, 0.5)
 def test_registered_with_parameters_stored_unchanged():
     solver = get_solver("q-learning", alpha=0.5, epsilon_decay=0.99)
     assert isinstance(solver, QLearning)
-    assert solver.get_params() == {"alpha": 0.5, "epsilon": 0.1, "epsilon_decay": 0.99,
-                                   "epsilon_min": 0.0, "init": 0.0, "exploring_starts": False}
+    assert solver.get_params() == {
+        "alpha": 0.5,
+        "epsilon": 0.1,
+        "epsilon_decay": 0.99,
+        "epsilon_min": 0.0,
+        "init": 0.0,
+        "exploring_starts": False,
+    }
     with pytest.raises(TypeError):
         QLearning(0.1)  # keyword-only
 
 
-@pytest.mark.parametrize("params, message", [({"alpha": 0.0}, "alpha must lie in"),
-                                             ({"epsilon": 1.5}, "epsilon must lie in"),
-                                             ({"epsilon_decay": -1}, "epsilon_decay must")])
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ({"alpha": 0.0}, "alpha must lie in"),
+        ({"epsilon": 1.5}, "epsilon must lie in"),
+        ({"epsilon_decay": -1}, "epsilon_decay must"),
+    ],
+)
 def test_bad_parameters_are_clear_errors(params, message):
     with pytest.raises(ValueError, match=message):
         QLearning(**params).learn(make_task(TwoStep))
 
 
-@pytest.mark.parametrize("extra", [(), (2**23,), (2**40, 2**40)],
-                         ids=["dense", "hashed-exact", "hashed-digest"])
+@pytest.mark.parametrize(
+    "extra", [(), (2**23,), (2**40, 2**40)], ids=["dense", "hashed-exact", "hashed-digest"]
+)
 def test_termination_does_not_bootstrap(extra):
     # alpha = 1 in a deterministic MDP: every update is the exact Bellman backup
     solver = QLearning(alpha=1.0, epsilon=1.0)
@@ -61,8 +73,14 @@ def test_learns_the_corridor_contract():
 
 
 def test_exploring_starts_and_epsilon_decay():
-    result = check_solver(QLearning, alpha=0.5, epsilon=0.5, epsilon_decay=0.99,
-                          epsilon_min=0.05, exploring_starts=True)
+    result = check_solver(
+        QLearning,
+        alpha=0.5,
+        epsilon=0.5,
+        epsilon_decay=0.99,
+        epsilon_min=0.05,
+        exploring_starts=True,
+    )
     assert result.max_reached_episode is not None
 
 

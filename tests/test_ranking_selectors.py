@@ -65,8 +65,9 @@ def test_lookahead_finds_a_relevant_feature_past_a_plateau():
     order = list(range(20))
     short, trace = smallest_prefix(order, score, 0.28, 0.02, 0.3, lookahead=2)
     assert short == 2 and len(trace) == 4
-    far, trace = smallest_prefix(order, score, 0.28, 0.02, 0.3,
-                                 lookahead=resolve_lookahead("auto", 20))
+    far, trace = smallest_prefix(
+        order, score, 0.28, 0.02, 0.3, lookahead=resolve_lookahead("auto", 20)
+    )
     assert far == 6 and len(trace) == 11
 
 
@@ -88,14 +89,19 @@ def test_constant_action_keeps_one_feature():
 def test_adapter_select_k_best_and_mlxtend():
     X, y, ep = two_feature_problem(0, copy=False)
     kbest = SklearnSelector.from_spec(
-        "sklearn.feature_selection.SelectKBest", k=2,
-        score_func={"function": "sklearn.feature_selection.mutual_info_classif"}).fit(X, y)
+        "sklearn.feature_selection.SelectKBest",
+        k=2,
+        score_func={"function": "sklearn.feature_selection.mutual_info_classif"},
+    ).fit(X, y)
     assert selected(kbest) == {0, 1}
     sfs = SklearnSelector.from_spec(
         "mlxtend.feature_selection.SequentialFeatureSelector",
-        estimator={"class": "sklearn.tree.DecisionTreeClassifier",
-                   "params": {"criterion": "entropy", "random_state": 0}},
-        k_features=2, forward=True,
+        estimator={
+            "class": "sklearn.tree.DecisionTreeClassifier",
+            "params": {"criterion": "entropy", "random_state": 0},
+        },
+        k_features=2,
+        forward=True,
         cv={"class": "sklearn.model_selection.GroupKFold", "params": {"n_splits": 3}},
     ).fit(X, y, episodes=ep)
     assert selected(sfs) == {0, 1}

@@ -8,9 +8,17 @@ from afd_bench.solvers.qtable import QTable
 
 
 def raw_run(steps, cap=2_000_000, solver="q-learning"):
-    return run(RunSpec(domain="frogger", selector="all", solver=solver, demos="none",
-                       budget={"steps": steps, "episodes": 10**9}, max_table_entries=cap,
-                       evaluation={"every": 500, "episodes": 5, "final_episodes": 20}))
+    return run(
+        RunSpec(
+            domain="frogger",
+            selector="all",
+            solver=solver,
+            demos="none",
+            budget={"steps": steps, "episodes": 10**9},
+            max_table_entries=cap,
+            evaluation={"every": 500, "episodes": 5, "final_episodes": 20},
+        )
+    )
 
 
 def test_raw_state_table_grows_about_linearly_and_learns_nothing():

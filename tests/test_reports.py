@@ -33,33 +33,77 @@ class LabeledSpec(RunSpec):
 
 
 def curve(levels, every=10, steps_per_episode=20, size0=2, size_step=3):
-    return [{"episodes": i * every, "steps": i * every * steps_per_episode, "metric": v,
-             "policy_size": size0 + size_step * i, "seconds": 0.01 * i}
-            for i, v in enumerate(levels)]
+    return [
+        {
+            "episodes": i * every,
+            "steps": i * every * steps_per_episode,
+            "metric": v,
+            "policy_size": size0 + size_step * i,
+            "seconds": 0.01 * i,
+        }
+        for i, v in enumerate(levels)
+    ]
 
 
-def result(domain, selector, solver, seed, *, demos="all", final=0.0, metric="return",
-           status="ok", error=None, features=(), curve_=(), conv=None, to_max=None,
-           info=None, key=None, spec_cls=RunSpec, **spec_kw):
-    spec = spec_cls(domain=domain, selector=selector, solver=solver, seed=seed, demos=demos,
-                    **spec_kw)
+def result(
+    domain,
+    selector,
+    solver,
+    seed,
+    *,
+    demos="all",
+    final=0.0,
+    metric="return",
+    status="ok",
+    error=None,
+    features=(),
+    curve_=(),
+    conv=None,
+    to_max=None,
+    info=None,
+    key=None,
+    spec_cls=RunSpec,
+    **spec_kw,
+):
+    spec = spec_cls(
+        domain=domain, selector=selector, solver=solver, seed=seed, demos=demos, **spec_kw
+    )
     if status != "ok":
-        return RunResult(spec=spec, status=status, error=error,
-                         provenance={"versions": {"numpy": "2.0"}})
+        return RunResult(
+            spec=spec, status=status, error=error, provenance={"versions": {"numpy": "2.0"}}
+        )
     c = list(curve_)
     metrics = {
-        "metric": metric, "final_mean": final, "final_return": final, "final_success": None,
-        "episodes": c[-1]["episodes"] if c else 0, "episodes_to_converge": conv,
-        "steps_to_converge": None if conv is None else conv * 20, "episodes_to_max": to_max,
-        "steps": c[-1]["steps"] if c else 0, "policy_size": c[-1]["policy_size"] if c else 0,
-        "n_selected": len(features), "selection_seconds": 0.5 if selector != "all" else 0.0,
-        "solver_seconds": 1.0, "wall_seconds": 2.0, "n_demo_samples": 1000,
-        "n_demo_episodes": 23, "key_features_kept": key,
+        "metric": metric,
+        "final_mean": final,
+        "final_return": final,
+        "final_success": None,
+        "episodes": c[-1]["episodes"] if c else 0,
+        "episodes_to_converge": conv,
+        "steps_to_converge": None if conv is None else conv * 20,
+        "episodes_to_max": to_max,
+        "steps": c[-1]["steps"] if c else 0,
+        "policy_size": c[-1]["policy_size"] if c else 0,
+        "n_selected": len(features),
+        "selection_seconds": 0.5 if selector != "all" else 0.0,
+        "solver_seconds": 1.0,
+        "wall_seconds": 2.0,
+        "n_demo_samples": 1000,
+        "n_demo_episodes": 23,
+        "key_features_kept": key,
     }
-    return RunResult(spec=spec, status="ok", metrics=metrics, selected_features=list(features),
-                     curve=c, info=dict(info or {}),
-                     provenance={"versions": {"numpy": "2.0", "afd_bench": "0.1.0"},
-                                 "git_commit": "abcdef0123456789"})
+    return RunResult(
+        spec=spec,
+        status="ok",
+        metrics=metrics,
+        selected_features=list(features),
+        curve=c,
+        info=dict(info or {}),
+        provenance={
+            "versions": {"numpy": "2.0", "afd_bench": "0.1.0"},
+            "git_commit": "abcdef0123456789",
+        },
+    )
 
 
 PONG = ["paddle-Y", "ball-X", "ball-Y", "ball-angle", "opponent-Y"]
@@ -69,43 +113,139 @@ FROG = ["X1l", "X1r", "1u1l", "1uX", "1u1r", "2uX", "1dX", "3u2l"]
 def pong_runs():
     out = []
     for s in range(3):
-        out.append(result("pong", "all", "teacher", s, final=55.0 + s, features=PONG,
-                          info={"per_teacher": {"alice": 50.0 + s, "bob": 60.0 + s}}))
-        out.append(result("pong", "all", "sarsa-lambda", s, final=40.0 + 10 * s, features=PONG,
-                          curve_=curve([0, 10, 20, 40 + 10 * s]), conv=None if s == 0 else 30))
+        out.append(
+            result(
+                "pong",
+                "all",
+                "teacher",
+                s,
+                final=55.0 + s,
+                features=PONG,
+                info={"per_teacher": {"alice": 50.0 + s, "bob": 60.0 + s}},
+            )
+        )
+        out.append(
+            result(
+                "pong",
+                "all",
+                "sarsa-lambda",
+                s,
+                final=40.0 + 10 * s,
+                features=PONG,
+                curve_=curve([0, 10, 20, 40 + 10 * s]),
+                conv=None if s == 0 else 30,
+            )
+        )
         out.append(result("pong", "all", "direct-lfd", s, final=15.0, features=PONG))
-        out.append(result("pong", "c45-greedy", "monte-carlo", s, final=60.0,
-                          features=PONG[:4] if s < 2 else PONG[:3],
-                          curve_=curve([0, 30, 60, 60, 60]), conv=10 * (1 + s), to_max=20))
-    out.append(result("pong", "c45-greedy", "monte-carlo", 3, status="failed",
-                      error="ValueError: bad | thing\n\nTraceback (most recent call last):\n  x"))
+        out.append(
+            result(
+                "pong",
+                "c45-greedy",
+                "monte-carlo",
+                s,
+                final=60.0,
+                features=PONG[:4] if s < 2 else PONG[:3],
+                curve_=curve([0, 30, 60, 60, 60]),
+                conv=10 * (1 + s),
+                to_max=20,
+            )
+        )
+    out.append(
+        result(
+            "pong",
+            "c45-greedy",
+            "monte-carlo",
+            3,
+            status="failed",
+            error="ValueError: bad | thing\n\nTraceback (most recent call last):\n  x",
+        )
+    )
     return out
 
 
 def frogger_runs():
     out = []
     for s in range(2):
-        out.append(result("frogger", "cfs-voting", "monte-carlo", s, final=0.9 + 0.02 * s,
-                          metric="success_rate", features=FROG[:5] + ([FROG[7]] if s else []),
-                          curve_=curve([0.0, 0.5, 0.9]), conv=20,
-                          key=["X1l", "X1r", "1u1l", "1uX", "1u1r"]))
-        out.append(result("frogger", "all", "monte-carlo", s, demos="none", final=0.001,
-                          metric="success_rate", features=FROG,
-                          curve_=curve([0.0, 0.0, 0.002], size_step=1000)))
-    out.append(result("frogger", "all", "direct-lfd", 0, demos="best", final=0.2,
-                      metric="success_rate", features=FROG))
+        out.append(
+            result(
+                "frogger",
+                "cfs-voting",
+                "monte-carlo",
+                s,
+                final=0.9 + 0.02 * s,
+                metric="success_rate",
+                features=FROG[:5] + ([FROG[7]] if s else []),
+                curve_=curve([0.0, 0.5, 0.9]),
+                conv=20,
+                key=["X1l", "X1r", "1u1l", "1uX", "1u1r"],
+            )
+        )
+        out.append(
+            result(
+                "frogger",
+                "all",
+                "monte-carlo",
+                s,
+                demos="none",
+                final=0.001,
+                metric="success_rate",
+                features=FROG,
+                curve_=curve([0.0, 0.0, 0.002], size_step=1000),
+            )
+        )
+    out.append(
+        result(
+            "frogger",
+            "all",
+            "direct-lfd",
+            0,
+            demos="best",
+            final=0.2,
+            metric="success_rate",
+            features=FROG,
+        )
+    )
     return out
 
 
 def chain_runs():
     out = []
     for s in range(4):
-        out.append(result("chain", "c45-greedy", "q-learning", s, final=0.5, features=["F1"],
-                          curve_=curve([0, 0.5, 0.5]), info={"optimal": s == 0}))
-        out.append(result("chain", "c45-greedy", "monte-carlo", s, final=0.9, features=["F1"],
-                          curve_=curve([0, 0.9, 0.9]), info={"optimal": True}))
-        out.append(result("chain", "all", "q-learning", s, final=0.9, features=["F1", "F2"],
-                          curve_=curve([0, 0.9, 0.9])))
+        out.append(
+            result(
+                "chain",
+                "c45-greedy",
+                "q-learning",
+                s,
+                final=0.5,
+                features=["F1"],
+                curve_=curve([0, 0.5, 0.5]),
+                info={"optimal": s == 0},
+            )
+        )
+        out.append(
+            result(
+                "chain",
+                "c45-greedy",
+                "monte-carlo",
+                s,
+                final=0.9,
+                features=["F1"],
+                curve_=curve([0, 0.9, 0.9]),
+                info={"optimal": True},
+            )
+        )
+        out.append(
+            result(
+                "chain",
+                "all",
+                "q-learning",
+                s,
+                final=0.9,
+                features=["F1", "F2"],
+                curve_=curve([0, 0.9, 0.9]),
+            )
+        )
     return out
 
 
@@ -114,6 +254,7 @@ def all_runs():
 
 
 # --- statistics ---------------------------------------------------------------------------
+
 
 def test_mean_ci_matches_hand_computation():
     iv = st.mean_ci([1, 2, 3, 4])
@@ -161,8 +302,11 @@ def test_step_interpolation_carries_last_value_forward():
 
 def test_aggregate_curves_on_common_grid():
     a = [{"episodes": 0, "metric": 0.0}, {"episodes": 10, "metric": 1.0}]
-    b = [{"episodes": 0, "metric": 2.0}, {"episodes": 5, "metric": 3.0},
-         {"episodes": 20, "metric": 5.0}]
+    b = [
+        {"episodes": 0, "metric": 2.0},
+        {"episodes": 5, "metric": 3.0},
+        {"episodes": 20, "metric": 5.0},
+    ]
     band = st.aggregate_curves([a, b])
     assert band.x.tolist() == [0, 5, 10, 20]
     # a carried forward: 0, 0, 1, 1; b: 2, 3, 3, 5
@@ -175,6 +319,7 @@ def test_aggregate_curves_on_common_grid():
 
 
 # --- tables -------------------------------------------------------------------------------
+
 
 def test_labels_and_kinds():
     mk = lambda sel, sol: RunSpec(domain="pong", selector=sel, solver=sol)  # noqa: E731
@@ -189,8 +334,12 @@ def test_labels_and_kinds():
 def test_comparison_table_contents():
     runs = tb.groups(all_runs())[("pong", "all")]
     df = tb.comparison_table(runs, "pong", "all", max_return=60.0)
-    assert df["method"].tolist() == ["Teacher", "RL alone (sarsa-lambda)", "Direct LfD",
-                                     "AfD c45-greedy + monte-carlo"]
+    assert df["method"].tolist() == [
+        "Teacher",
+        "RL alone (sarsa-lambda)",
+        "Direct LfD",
+        "AfD c45-greedy + monte-carlo",
+    ]
     row = df.set_index("method")
     t = row.loc["Teacher"]
     assert t["mean"] == pytest.approx(56.0) and t["n_ok"] == 3
@@ -250,11 +399,22 @@ def test_feature_frequency():
 
 
 def test_feature_frequency_keeps_two_rows_of_one_selector_apart():
-    runs = [result("pong", "c45-greedy", "monte-carlo", seed, features=feats, label=label,
-                   spec_cls=LabeledSpec)
-            for seed in (0, 1)
-            for label, feats in (("AfD C4.5-greedy", PONG[:4]),
-                                 ("AfD C4.5-greedy (C4.5 tree)", PONG[:2]))]
+    runs = [
+        result(
+            "pong",
+            "c45-greedy",
+            "monte-carlo",
+            seed,
+            features=feats,
+            label=label,
+            spec_cls=LabeledSpec,
+        )
+        for seed in (0, 1)
+        for label, feats in (
+            ("AfD C4.5-greedy", PONG[:4]),
+            ("AfD C4.5-greedy (C4.5 tree)", PONG[:2]),
+        )
+    ]
     wide = tb.feature_frequency_wide(tb.feature_frequency(runs)).set_index("Feature")
     assert wide.loc["ball-Y", "AfD C4.5-greedy"] == "2/2"
     assert wide.loc["ball-Y", "AfD C4.5-greedy (C4.5 tree)"] == "0/2"
@@ -262,9 +422,11 @@ def test_feature_frequency_keeps_two_rows_of_one_selector_apart():
 
 def test_feature_frequency_keeps_unlabelled_methods_of_one_selector_apart():
     # runs made through the Python API: one selector, two solvers, no labels
-    runs = [result("pong", "c45-greedy", solver, seed, features=feats)
-            for seed in (0, 1)
-            for solver, feats in (("monte-carlo", PONG[:4]), ("q-learning", PONG[:2]))]
+    runs = [
+        result("pong", "c45-greedy", solver, seed, features=feats)
+        for seed in (0, 1)
+        for solver, feats in (("monte-carlo", PONG[:4]), ("q-learning", PONG[:2]))
+    ]
     runs += [result("pong", "cfs", "monte-carlo", 0, features=PONG[:1])]
     wide = tb.feature_frequency_wide(tb.feature_frequency(runs)).set_index("Feature")
     assert wide.loc["ball-Y", "AfD c45-greedy + monte-carlo"] == "2/2"
@@ -275,8 +437,11 @@ def test_feature_frequency_keeps_unlabelled_methods_of_one_selector_apart():
 def test_markov_break_table():
     df = tb.markov_break_table(chain_runs())
     rows = {(r["abstraction"], r["solver"]): r for r in df.to_dict("records")}
-    assert set(rows) == {("selected", "q-learning"), ("selected", "monte-carlo"),
-                         ("all", "q-learning")}
+    assert set(rows) == {
+        ("selected", "q-learning"),
+        ("selected", "monte-carlo"),
+        ("all", "q-learning"),
+    }
     assert rows[("selected", "q-learning")]["optimal_rate"] == 0.25
     assert rows[("selected", "monte-carlo")]["optimal_rate"] == 1.0
     # no "optimal" flag: final_mean == best final mean (0.9)
@@ -287,8 +452,9 @@ def test_markov_break_table():
     assert "25% (1/4)" in shown["Optimal policy"].tolist()
     # with a known max_return the flag still wins over the value
     df2 = tb.markov_break_table(chain_runs(), max_return=10.0)
-    assert df2.set_index(["abstraction", "solver"]).loc[("all", "q-learning"),
-                                                         "optimal_rate"] == 0.0
+    assert (
+        df2.set_index(["abstraction", "solver"]).loc[("all", "q-learning"), "optimal_rate"] == 0.0
+    )
 
 
 def test_failed_runs_table_has_one_line_errors():
@@ -310,10 +476,29 @@ def test_paper_matching():
 
 # --- outputs ------------------------------------------------------------------------------
 
-JSON_FIELDS = {"domain", "demos", "selector", "solver", "seed", "status", "error",
-               "selected_features", "n_selected", "selection_seconds", "metric", "final_mean",
-               "episodes", "episodes_to_converge", "steps", "policy_size", "wall_seconds",
-               "run_id", "label", "experiment", "episodes_to_max"}
+JSON_FIELDS = {
+    "domain",
+    "demos",
+    "selector",
+    "solver",
+    "seed",
+    "status",
+    "error",
+    "selected_features",
+    "n_selected",
+    "selection_seconds",
+    "metric",
+    "final_mean",
+    "episodes",
+    "episodes_to_converge",
+    "steps",
+    "policy_size",
+    "wall_seconds",
+    "run_id",
+    "label",
+    "experiment",
+    "episodes_to_max",
+}
 
 
 def test_json_fields():
@@ -380,13 +565,31 @@ def test_html_sections_and_determinism():
 def test_html_escapes_every_user_string(tmp_path):
     bad = [EVIL, "ball-X"]
     runs = [
-        result("pong", "all", "teacher", 0, final=50.0, features=bad,
-               info={"per_teacher": {EVIL: 50.0}}),
+        result(
+            "pong",
+            "all",
+            "teacher",
+            0,
+            final=50.0,
+            features=bad,
+            info={"per_teacher": {EVIL: 50.0}},
+        ),
         result("pong", EVIL, EVIL, 0, final=10.0, features=bad, curve_=curve([0, 5, 10])),
         result("pong", EVIL, EVIL, 1, final=12.0, features=bad, curve_=curve([0, 6, 12])),
         result("pong", "c45-greedy", "monte-carlo", 5, status="failed", error=EVIL),
-        result(EVIL, "all", "q-learning", 0, demos=EVIL, final=1.0, features=[EVIL],
-               curve_=curve([0, 1]), spec_cls=LabeledSpec, label=EVIL, experiment=EVIL),
+        result(
+            EVIL,
+            "all",
+            "q-learning",
+            0,
+            demos=EVIL,
+            final=1.0,
+            features=[EVIL],
+            curve_=curve([0, 1]),
+            spec_cls=LabeledSpec,
+            label=EVIL,
+            experiment=EVIL,
+        ),
     ]
     page = render(runs, "html")
     assert "<script" not in page.lower()
@@ -424,8 +627,11 @@ def test_svg_is_deterministic_and_escaped():
 
     def draw(fig):
         ax = fig.add_subplot()
-        plot_learning_curves(ax, {EVIL + "$x$": [curve([0, 1, 2]), curve([0, 2, 2])],
-                                  "_hidden": [curve([1, 1])]}, metric="success_rate")
+        plot_learning_curves(
+            ax,
+            {EVIL + "$x$": [curve([0, 1, 2]), curve([0, 2, 2])], "_hidden": [curve([1, 1])]},
+            metric="success_rate",
+        )
 
     a, b = render_svg(draw, "k1"), render_svg(draw, "k1")
     assert a == b and a.startswith("<svg")
@@ -452,8 +658,18 @@ def test_write_html_keeps_old_report_when_rendering_fails(tmp_path, monkeypatch)
 
 
 def test_domain_with_only_demo_free_runs_gets_its_own_section():
-    runs = [result("cartpole", "all", "q-learning", 0, demos="none", final=1.0,
-                   features=["a"], curve_=curve([0, 1]))]
+    runs = [
+        result(
+            "cartpole",
+            "all",
+            "q-learning",
+            0,
+            demos="none",
+            final=1.0,
+            features=["a"],
+            curve_=curve([0, 1]),
+        )
+    ]
     assert list(tb.groups(runs)) == [("cartpole", "none")]
     assert "cartpole — demos: none" in render(runs, "html")
     assert "No runs to report." in render([], "html")
@@ -463,9 +679,18 @@ def test_html_folds_rarely_chosen_features_into_details():
     # a selector keeping dozens of features (l1 on Frogger) must not bury the plots: the
     # first rows and every key feature stay in the table, the rest fold into <details>
     many = [f"{r}u{c}l" for r in range(2, 8) for c in range(2, 7)]  # 30 non-key cells
-    runs = [result("frogger", "l1", "monte-carlo", 0, metric="success_rate", features=many),
-            result("frogger", "l1", "monte-carlo", 1, metric="success_rate",
-                   features=many[:22] + FROG[:5], key=FROG[:5])]
+    runs = [
+        result("frogger", "l1", "monte-carlo", 0, metric="success_rate", features=many),
+        result(
+            "frogger",
+            "l1",
+            "monte-carlo",
+            1,
+            metric="success_rate",
+            features=many[:22] + FROG[:5],
+            key=FROG[:5],
+        ),
+    ]
     page = render_html(runs)
     main, marker, rest = page.partition("<details><summary>10 more features, chosen less often")
     assert marker

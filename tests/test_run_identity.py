@@ -22,10 +22,15 @@ from afd_bench.store import Store
 def grid(suite, folder, **kwargs):
     """Run the toy grid (2 seeds) into ``folder``; return the summary and the start event."""
     events = []
-    args = {"domain": "toy-line", "selectors": "toy-pick", "solvers": "toy-q", "seeds": 2,
-            "settings": FAST_SETTINGS, **kwargs}
-    summary = afd_bench.run_grid(suite, output=folder, progress=events.append, report=False,
-                                 **args)
+    args = {
+        "domain": "toy-line",
+        "selectors": "toy-pick",
+        "solvers": "toy-q",
+        "seeds": 2,
+        "settings": FAST_SETTINGS,
+        **kwargs,
+    }
+    summary = afd_bench.run_grid(suite, output=folder, progress=events.append, report=False, **args)
     start = next(e for e in events if e["event"] == "start")
     return summary, start
 
@@ -62,37 +67,40 @@ def test_a_changed_plugin_version_is_recomputed(toy_plugin, toy_suite, tmp_path,
     again, start = grid(toy_suite, tmp_path / "out")
     assert (again.ran, start["stale"]) == (2, 2)
     with Store(tmp_path / "out") as store:
-        versions = {r.provenance["identity_components"]["plugins"]["selector"]["version"]
-                    for r in store.results()}
+        versions = {
+            r.provenance["identity_components"]["plugins"]["selector"]["version"]
+            for r in store.results()
+        }
     assert versions == {"2.0"}
 
 
 def test_a_changed_default_is_recomputed(toy_plugin, toy_suite, tmp_path, monkeypatch):
     grid(toy_suite, tmp_path / "out")
     defaults = conftest.ToyPick.__init__.__defaults__
-    monkeypatch.setattr(conftest.ToyPick.__init__, "__defaults__", (("pos", "noise"),
-                                                                    *defaults[1:]))
+    monkeypatch.setattr(
+        conftest.ToyPick.__init__, "__defaults__", (("pos", "noise"), *defaults[1:])
+    )
     again, start = grid(toy_suite, tmp_path / "out")
     assert (again.ran, start["stale"]) == (2, 2)
     with Store(tmp_path / "out") as store:
         assert [r.selected_features for r in store.results()] == [["pos", "noise"]] * 2
 
 
-def test_a_changed_domain_data_version_is_recomputed(toy_plugin, toy_suite, tmp_path,
-                                                     monkeypatch):
+def test_a_changed_domain_data_version_is_recomputed(toy_plugin, toy_suite, tmp_path, monkeypatch):
     grid(toy_suite, tmp_path / "out")
     monkeypatch.setattr(conftest.ToyLine, "data_version", "2")
     again, start = grid(toy_suite, tmp_path / "out")
     assert (again.ran, start["stale"]) == (2, 2)
 
 
-def test_a_version_1_store_is_upgraded_and_its_runs_are_stale(toy_plugin, toy_suite,
-                                                               tmp_path):
+def test_a_version_1_store_is_upgraded_and_its_runs_are_stale(toy_plugin, toy_suite, tmp_path):
     grid(toy_suite, tmp_path / "out")
     db = tmp_path / "out" / "results.sqlite"
     conn = sqlite3.connect(db)
-    conn.executescript("DROP TABLE superseded; ALTER TABLE runs DROP COLUMN identity; "
-                       "UPDATE afd_bench_schema SET version = 1;")
+    conn.executescript(
+        "DROP TABLE superseded; ALTER TABLE runs DROP COLUMN identity; "
+        "UPDATE afd_bench_schema SET version = 1;"
+    )
     conn.close()
     again, start = grid(toy_suite, tmp_path / "out")
     assert (again.ran, start["stale"]) == (2, 2)

@@ -19,17 +19,27 @@ def test_registered_with_parameters_stored_unchanged():
     solver = get_solver("sarsa-lambda", alpha=0.2, traces="accumulating")
     assert isinstance(solver, SarsaLambda)
     assert solver.get_params() == {
-        "alpha": 0.2, "lam": 0.8, "epsilon": 0.01, "epsilon_decay": 1.0, "epsilon_min": 0.0,
-        "init": 0.0, "traces": "accumulating", "trace_cutoff": 1e-4}
+        "alpha": 0.2,
+        "lam": 0.8,
+        "epsilon": 0.01,
+        "epsilon_decay": 1.0,
+        "epsilon_min": 0.0,
+        "init": 0.0,
+        "traces": "accumulating",
+        "trace_cutoff": 1e-4,
+    }
 
 
-@pytest.mark.parametrize(("params", "message"), [
-    ({"alpha": 0.0}, "alpha must be strictly positive"),
-    ({"lam": 1.5}, "lam must lie in"),
-    ({"epsilon": -0.1}, "epsilon must lie in"),
-    ({"traces": "dutch"}, "traces must be one of replacing, accumulating"),
-    ({"trace_cutoff": 0.0}, "trace_cutoff must be strictly positive"),
-])
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"alpha": 0.0}, "alpha must be strictly positive"),
+        ({"lam": 1.5}, "lam must lie in"),
+        ({"epsilon": -0.1}, "epsilon must lie in"),
+        ({"traces": "dutch"}, "traces must be one of replacing, accumulating"),
+        ({"trace_cutoff": 0.0}, "trace_cutoff must be strictly positive"),
+    ],
+)
 def test_bad_parameters_are_clear_errors(params, message):
     with pytest.raises(ValueError, match=message):
         SarsaLambda(**params).learn(make_task(TwoStep))
@@ -76,8 +86,7 @@ def test_traces_replace_accumulate_and_fade():
 
 
 def test_pong_in_the_key_features_reaches_60():
-    result = SarsaLambda().learn(make_task(Pong, episodes=300, features=(0, 1, 2, 3),
-                                           n_eval=10))
+    result = SarsaLambda().learn(make_task(Pong, episodes=300, features=(0, 1, 2, 3), n_eval=10))
     assert result.max_reached_episode is not None
     assert evaluate(Pong(), result.policy, range(500, 520)).mean_return == 60.0
 

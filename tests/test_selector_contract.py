@@ -61,18 +61,22 @@ def test_scikit_learn_estimator_checks(estimator, check):
     check(estimator)
 
 
-@pytest.mark.parametrize("selector", [s for s in SELECTORS if type(s).name not in NOT_LEARNING],
-                         ids=lambda s: type(s).name)
+@pytest.mark.parametrize(
+    "selector",
+    [s for s in SELECTORS if type(s).name not in NOT_LEARNING],
+    ids=lambda s: type(s).name,
+)
 def test_keeps_the_two_relevant_features(selector):
     data = synthetic_selection_data()
-    fitted = clone(selector).fit(data["X"], data["y"], groups=data["groups"],
-                                 episodes=data["episodes"])
+    fitted = clone(selector).fit(
+        data["X"], data["y"], groups=data["groups"], episodes=data["episodes"]
+    )
     support = np.asarray(fitted.get_support())
     assert support.dtype == bool and support.shape == (data["X"].shape[1],)
     kept = set(np.flatnonzero(support).tolist())
     assert set(data["relevant"]) <= kept, (
-        f"{type(selector).name} kept {sorted(kept)}; the actions depend on "
-        f"{list(data['relevant'])}")
+        f"{type(selector).name} kept {sorted(kept)}; the actions depend on {list(data['relevant'])}"
+    )
 
 
 def test_named_features_keeps_what_it_is_given_and_names_unknown_ones():

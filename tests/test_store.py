@@ -12,10 +12,17 @@ from afd_bench.store import FILENAME, SCHEMA_VERSION, Store, StoreError
 
 
 def toy_spec(seed=0, **kw):
-    base = dict(domain="toy-line", selector="toy-pick", solver="toy-q", seed=seed,
-                demo_episodes=3, budget={"episodes": 20},
-                evaluation={"every": 5, "episodes": 3, "final_episodes": 5},
-                label="AfD toy", experiment="line")
+    base = dict(
+        domain="toy-line",
+        selector="toy-pick",
+        solver="toy-q",
+        seed=seed,
+        demo_episodes=3,
+        budget={"episodes": 20},
+        evaluation={"every": 5, "episodes": 3, "final_episodes": 5},
+        label="AfD toy",
+        experiment="line",
+    )
     base.update(kw)
     return RunSpec(**base)
 

@@ -40,9 +40,16 @@ def _violation(check, plugin, what: str, message: str, **kwargs) -> ContractViol
 def test_the_package_keeps_the_public_names():
     import afd_bench.testing as kit
 
-    assert set(kit.__all__) == {"ContractViolation", "CorridorMDP", "CorridorTeacher",
-                                "check_domain", "check_selector", "check_solver",
-                                "corridor_task", "synthetic_selection_data"}
+    assert set(kit.__all__) == {
+        "ContractViolation",
+        "CorridorMDP",
+        "CorridorTeacher",
+        "check_domain",
+        "check_selector",
+        "check_solver",
+        "corridor_task",
+        "synthetic_selection_data",
+    }
     assert issubclass(kit.ContractViolation, AssertionError)
 
 
@@ -168,30 +175,36 @@ class _TwinTeachers(CorridorMDP):
         return [CorridorTeacher("walker"), CorridorTeacher("walker", params={"p_left": 0.3})]
 
 
-@pytest.mark.parametrize(("domain", "message"), [
-    (_SpecNameNone, "spec_name() must return a non-empty string"),
-    (_SpecNameEmpty, "spec_name() must return a non-empty string"),
-    (_EmptyDataVersion, "data_version must be a non-empty string"),
-    (_NumericDataVersion, "data_version must be a non-empty string (bump it when the dynamics "
-                          "or teachers change), got 2"),
-    (_ZeroDemoEpisodes, "default_demo_episodes must be None or a positive int"),
-    (_FractionalDemoEpisodes, "default_demo_episodes must be None or a positive int"),
-    (_BoolDemoEpisodes, "default_demo_episodes must be None or a positive int"),
-    (_EmptyFeatureName, "feature names must be non-empty strings, got ['position', '']"),
-    (_NumberedFeature, "feature names must be non-empty strings"),
-    (_RepeatedFeature, "feature names must be unique; repeated: position"),
-    (_TooFewNames, "feature_names has 1 names but cardinalities has 2 values"),
-    (_ShortValueLabels, "value_labels['lamp'] has 1 labels but the feature has 2 values"),
-    (_UnknownValueLabels, "value_labels has an entry for 'colour', which is not a feature"),
-    (_StringValueLabels, "value_labels['lamp'] must be a list of 2 labels"),
-    (_UnknownKeyFeature, "key_features ['door'] are not feature names"),
-    (_KeyFeatureString, "key_features must be a tuple of feature names"),
-    (_IdleOutOfRange, "idle_action must be None or an action index in 0..1, got 2"),
-    (_IdleByName, "idle_action must be None or an action index in 0..1, got 'left'"),
-    (_SuccessAsNumber, "metric is success_rate but the final info['success'] is 1, not a bool"),
-    (_SuccessMissing, "metric is success_rate but the final info['success'] is None"),
-    (_TwinTeachers, "teachers must have unique non-empty names, got ['walker', 'walker']"),
-])
+@pytest.mark.parametrize(
+    ("domain", "message"),
+    [
+        (_SpecNameNone, "spec_name() must return a non-empty string"),
+        (_SpecNameEmpty, "spec_name() must return a non-empty string"),
+        (_EmptyDataVersion, "data_version must be a non-empty string"),
+        (
+            _NumericDataVersion,
+            "data_version must be a non-empty string (bump it when the dynamics "
+            "or teachers change), got 2",
+        ),
+        (_ZeroDemoEpisodes, "default_demo_episodes must be None or a positive int"),
+        (_FractionalDemoEpisodes, "default_demo_episodes must be None or a positive int"),
+        (_BoolDemoEpisodes, "default_demo_episodes must be None or a positive int"),
+        (_EmptyFeatureName, "feature names must be non-empty strings, got ['position', '']"),
+        (_NumberedFeature, "feature names must be non-empty strings"),
+        (_RepeatedFeature, "feature names must be unique; repeated: position"),
+        (_TooFewNames, "feature_names has 1 names but cardinalities has 2 values"),
+        (_ShortValueLabels, "value_labels['lamp'] has 1 labels but the feature has 2 values"),
+        (_UnknownValueLabels, "value_labels has an entry for 'colour', which is not a feature"),
+        (_StringValueLabels, "value_labels['lamp'] must be a list of 2 labels"),
+        (_UnknownKeyFeature, "key_features ['door'] are not feature names"),
+        (_KeyFeatureString, "key_features must be a tuple of feature names"),
+        (_IdleOutOfRange, "idle_action must be None or an action index in 0..1, got 2"),
+        (_IdleByName, "idle_action must be None or an action index in 0..1, got 'left'"),
+        (_SuccessAsNumber, "metric is success_rate but the final info['success'] is 1, not a bool"),
+        (_SuccessMissing, "metric is success_rate but the final info['success'] is None"),
+        (_TwinTeachers, "teachers must have unique non-empty names, got ['walker', 'walker']"),
+    ],
+)
 def test_check_domain_catches_each_broken_rule(domain, message):
     _violation(check_domain, domain, f"domain {domain.name!r}", message)
 
@@ -229,8 +242,9 @@ class _PlainSelector(SelectorMixin, BaseEstimator):
 
     def fit(self, X, y):
         X, y = validate_data(self, X, y)
-        self.support_ = np.array([len(np.unique(X[:, j])) >= self.min_values
-                                  for j in range(X.shape[1])])
+        self.support_ = np.array(
+            [len(np.unique(X[:, j])) >= self.min_values for j in range(X.shape[1])]
+        )
         return self
 
     def _get_support_mask(self):
@@ -355,23 +369,41 @@ class _SeededOnlyAtZero(_GlobalState):
 
 def test_a_correct_demo_selector_passes():
     assert check_selector(_KeepsPaddleAndBall).get_support().tolist() == [
-        False, True, False, True, False, False]
+        False,
+        True,
+        False,
+        True,
+        False,
+        False,
+    ]
 
 
-@pytest.mark.parametrize(("selector", "message"), [
-    (_FitReturnsNone, "fit(X, y, groups=..., episodes=...) must return self (the fitted "
-                      "selector), got None"),
-    (_FitReturnsCopy, "must return self (the fitted selector), got a _FitReturnsCopy other "
-                      "than the selector"),
-    (_PlainFitReturnsNone, "fit(X, y) must return self"),
-    (_RenamesParameter, "get_params() raised AttributeError"),
-    (_CopiesParameter, "_CopiesParameter(**get_params()).get_params() differs in ['names']; "
-                       "the constructor must store each parameter unchanged"),
-    (_SetParamsReturnsNone, "set_params(...) must return self"),
-    (_GlobalState, "fitting twice on the same data selected different features"),
-    (_SeededOnlyAtZero, "fitting twice on the same data with random_state=12345 selected "
-                        "different features"),
-])
+@pytest.mark.parametrize(
+    ("selector", "message"),
+    [
+        (
+            _FitReturnsNone,
+            "fit(X, y, groups=..., episodes=...) must return self (the fitted selector), got None",
+        ),
+        (
+            _FitReturnsCopy,
+            "must return self (the fitted selector), got a _FitReturnsCopy other than the selector",
+        ),
+        (_PlainFitReturnsNone, "fit(X, y) must return self"),
+        (_RenamesParameter, "get_params() raised AttributeError"),
+        (
+            _CopiesParameter,
+            "_CopiesParameter(**get_params()).get_params() differs in ['names']; "
+            "the constructor must store each parameter unchanged",
+        ),
+        (_SetParamsReturnsNone, "set_params(...) must return self"),
+        (_GlobalState, "fitting twice on the same data selected different features"),
+        (
+            _SeededOnlyAtZero,
+            "fitting twice on the same data with random_state=12345 selected different features",
+        ),
+    ],
+)
 def test_check_selector_catches_each_broken_rule(selector, message):
     _violation(check_selector, selector, f"selector {selector.name!r}", message)
 
@@ -487,8 +519,11 @@ class _NeverConverged(_Walker):
         return dataclasses.replace(result, converged_episode=None, converged_steps=None)
 
 
-@pytest.mark.parametrize("solver", [_Walker, _Walker(speed=2), _NoParameters, _NeverConverged],
-                         ids=["class", "instance", "no-parameters", "never-converged"])
+@pytest.mark.parametrize(
+    "solver",
+    [_Walker, _Walker(speed=2), _NoParameters, _NeverConverged],
+    ids=["class", "instance", "no-parameters", "never-converged"],
+)
 def test_a_correct_solver_passes(solver):
     result = check_solver(solver, episodes=50)
     assert result.curve[-1].metric == CorridorMDP.max_return
@@ -498,22 +533,49 @@ def test_check_solver_passes_given_parameters_stored_unchanged():
     check_solver(_Walker, episodes=50, speed=3, extra=(1, 2))
 
 
-@pytest.mark.parametrize(("solver", "params", "message"), [
-    (_Positional, {}, "constructor parameters must be keyword-only (declared after `*`), so "
-                      "that get_params() reports them; not keyword-only: speed"),
-    (_VarKeywords, {}, "not keyword-only: **options"),
-    (_Renamed, {}, "_Renamed() (built with its defaults): parameter(s) ['speed'] are not "
-                   "stored as attributes of the same name"),
-    (_Doubled, {}, "_Doubled() (built with its defaults): the constructor must store each "
-                   "parameter unchanged under its own name; got speed=2 (given 1)"),
-    (_Clamped, {"speed": 5}, "_Clamped(**params): the constructor must store each parameter "
-                             "unchanged under its own name; got speed=3 (given 5)"),
-    (_HidesParameters, {}, "get_params() gave {}; expected the keyword parameters"),
-    (_ConvergedOffCurve, {}, "converged_episode 5 is not the episode count of a curve point "
-                             "(None, or one of [0, 10, 20])"),
-    (_ReversedCurve, {}, "curve points must be in order of episodes and steps (never "
-                         "decreasing): point 1 is at episode 10"),
-    (_EmptyCurve, {}, "the result has no learning curve"),
-])
+@pytest.mark.parametrize(
+    ("solver", "params", "message"),
+    [
+        (
+            _Positional,
+            {},
+            "constructor parameters must be keyword-only (declared after `*`), so "
+            "that get_params() reports them; not keyword-only: speed",
+        ),
+        (_VarKeywords, {}, "not keyword-only: **options"),
+        (
+            _Renamed,
+            {},
+            "_Renamed() (built with its defaults): parameter(s) ['speed'] are not "
+            "stored as attributes of the same name",
+        ),
+        (
+            _Doubled,
+            {},
+            "_Doubled() (built with its defaults): the constructor must store each "
+            "parameter unchanged under its own name; got speed=2 (given 1)",
+        ),
+        (
+            _Clamped,
+            {"speed": 5},
+            "_Clamped(**params): the constructor must store each parameter "
+            "unchanged under its own name; got speed=3 (given 5)",
+        ),
+        (_HidesParameters, {}, "get_params() gave {}; expected the keyword parameters"),
+        (
+            _ConvergedOffCurve,
+            {},
+            "converged_episode 5 is not the episode count of a curve point "
+            "(None, or one of [0, 10, 20])",
+        ),
+        (
+            _ReversedCurve,
+            {},
+            "curve points must be in order of episodes and steps (never "
+            "decreasing): point 1 is at episode 10",
+        ),
+        (_EmptyCurve, {}, "the result has no learning curve"),
+    ],
+)
 def test_check_solver_catches_each_broken_rule(solver, params, message):
     _violation(check_solver, solver, f"solver {solver.name!r}", message, episodes=50, **params)

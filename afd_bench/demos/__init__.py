@@ -18,5 +18,15 @@ from afd_bench.demos.table import (
     domain_name,
 )
 
-__all__ = ["KEEP", "META_PREFIX", "OPTIONAL", "PARQUET_KEY", "REQUIRED", "Demonstrations",
-           "default_keep", "domain_name", "read_demos", "record_demos"]
+__all__ = [
+    "KEEP",
+    "META_PREFIX",
+    "OPTIONAL",
+    "PARQUET_KEY",
+    "REQUIRED",
+    "Demonstrations",
+    "default_keep",
+    "domain_name",
+    "read_demos",
+    "record_demos",
+]

@@ -35,8 +35,9 @@ def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
             try:
                 meta = json.loads(raw)
             except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-                raise DemonstrationsError(path, "the afd_bench metadata in the Parquet schema "
-                                          f"is not valid JSON ({exc})") from None
+                raise DemonstrationsError(
+                    path, f"the afd_bench metadata in the Parquet schema is not valid JSON ({exc})"
+                ) from None
         return tbl.to_pandas(), _check_meta(path, meta)
     if suffix == ".csv":
         try:
@@ -48,11 +49,12 @@ def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
         skip = 0
         if first.startswith(META_PREFIX):
             try:
-                meta = json.loads(first[len(META_PREFIX):])
+                meta = json.loads(first[len(META_PREFIX) :])
             except json.JSONDecodeError as exc:
                 raise DemonstrationsError(
-                    path, f"bad metadata line: line 1 after {META_PREFIX.strip()!r} is not "
-                          f"valid JSON ({exc.msg} at character {exc.pos + len(META_PREFIX) + 1})"
+                    path,
+                    f"bad metadata line: line 1 after {META_PREFIX.strip()!r} is not "
+                    f"valid JSON ({exc.msg} at character {exc.pos + len(META_PREFIX) + 1})",
                 ) from None
             meta = _check_meta(path, meta)
             skip = 1
@@ -98,8 +100,9 @@ def _check_meta(path: Path, meta: Any) -> dict[str, Any] | None:
     return meta
 
 
-def _codes(path: Path, col: pd.Series, name: str, labels: Sequence[str] | None,
-           card: int | None) -> np.ndarray:
+def _codes(
+    path: Path, col: pd.Series, name: str, labels: Sequence[str] | None, card: int | None
+) -> np.ndarray:
     """Integer codes of a column, with an error naming the first bad row."""
     text = _is_text(col)
     s = col.astype(str).str.strip() if text else col
@@ -111,16 +114,24 @@ def _codes(path: Path, col: pd.Series, name: str, labels: Sequence[str] | None,
     bad = values.isna() | (values != np.floor(values))
     if bad.any():
         i = int(np.flatnonzero(bad.to_numpy())[0])
-        raise DemonstrationsError(path, f"value {col.iloc[i]!r} is not an integer code"
-                                  + (f" or one of {list(labels)}" if labels else ""),
-                                  row=i + 1, column=name)
+        raise DemonstrationsError(
+            path,
+            f"value {col.iloc[i]!r} is not an integer code"
+            + (f" or one of {list(labels)}" if labels else ""),
+            row=i + 1,
+            column=name,
+        )
     ints = values.to_numpy(dtype=np.int64)
     if card is not None:
         out = (ints < 0) | (ints >= card)
         if out.any():
             i = int(np.flatnonzero(out)[0])
-            raise DemonstrationsError(path, f"value {ints[i]} is outside the feature's range "
-                                      f"0..{card - 1}", row=i + 1, column=name)
+            raise DemonstrationsError(
+                path,
+                f"value {ints[i]} is outside the feature's range 0..{card - 1}",
+                row=i + 1,
+                column=name,
+            )
     return ints
 
 
@@ -139,8 +150,9 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
         raise DemonstrationsError(path, "the file has no samples")
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
-        raise DemonstrationsError(path, f"missing required column(s) {', '.join(missing)}",
-                                  row=None, column=missing[0])
+        raise DemonstrationsError(
+            path, f"missing required column(s) {', '.join(missing)}", row=None, column=missing[0]
+        )
     columns = [c for c in df.columns if c not in REQUIRED + OPTIONAL]
     value_labels = dict(getattr(domain, "value_labels", {}) or {})
     if meta is not None:
@@ -150,14 +162,18 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
         value_labels.update(meta.get("value_labels", {}))
         unknown = [c for c in columns if c not in names]
         if unknown:
-            raise DemonstrationsError(path, f"unknown feature {unknown[0]!r}"
-                                      f" (the {meta.get('domain') or 'file'}'s features are "
-                                      f"{', '.join(names[:8])}{', ...' if len(names) > 8 else ''})",
-                                      column=unknown[0])
+            raise DemonstrationsError(
+                path,
+                f"unknown feature {unknown[0]!r}"
+                f" (the {meta.get('domain') or 'file'}'s features are "
+                f"{', '.join(names[:8])}{', ...' if len(names) > 8 else ''})",
+                column=unknown[0],
+            )
         absent = [n for n in names if n not in columns]
         if absent:
-            raise DemonstrationsError(path, f"missing feature column {absent[0]!r}",
-                                      column=absent[0])
+            raise DemonstrationsError(
+                path, f"missing feature column {absent[0]!r}", column=absent[0]
+            )
     else:
         # no metadata: the columns are matched to the domain by name (``bind``); its action
         # names decode an action column written as text
@@ -177,17 +193,24 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
         bad = r.isna() & (df["reward"].astype(str).str.strip() != "")
         if bad.any():
             i = int(np.flatnonzero(bad.to_numpy())[0])
-            raise DemonstrationsError(path, f"reward {df['reward'].iloc[i]!r} is not a number",
-                                      row=i + 1, column="reward")
+            raise DemonstrationsError(
+                path, f"reward {df['reward'].iloc[i]!r} is not a number", row=i + 1, column="reward"
+            )
         out["reward"] = r.astype(float)
     if "success" in df:
         out["success"] = _parse_success(path, df["success"])
     if meta is None:
         cards = [int(out[n].max()) + 1 for n in names]
         actions = actions or [str(a) for a in range(int(act.max()) + 1)]
-    demos = Demonstrations(out, tuple(names), tuple(int(c) for c in cards),  # type: ignore[arg-type]
-                           tuple(actions), str((meta or {}).get("domain", "")),
-                           dict((meta or {}).get("info", {})), described=meta is not None)
+    demos = Demonstrations(
+        out,
+        tuple(names),
+        tuple(int(c) for c in cards),  # type: ignore[arg-type]
+        tuple(actions),
+        str((meta or {}).get("domain", "")),
+        dict((meta or {}).get("info", {})),
+        described=meta is not None,
+    )
     return demos if domain is None else demos.bind(domain, str(path))
 
 
@@ -200,12 +223,22 @@ def _parse_success(path: Path, col: pd.Series) -> pd.Series:
     if col.dtype == bool:
         return col.astype(object)
     col = col.astype(object).where(col.notna(), "")  # a null (Parquet) is an unknown outcome
-    lookup = {"true": True, "1": True, "1.0": True, "false": False, "0": False, "0.0": False,
-              "": None, "nan": None, "none": None}
+    lookup = {
+        "true": True,
+        "1": True,
+        "1.0": True,
+        "false": False,
+        "0": False,
+        "0.0": False,
+        "": None,
+        "nan": None,
+        "none": None,
+    }
     text = col.astype(str).str.strip().str.lower()
     bad = ~text.isin(list(lookup))
     if bad.any():
         i = int(np.flatnonzero(bad.to_numpy())[0])
-        raise DemonstrationsError(path, f"success {col.iloc[i]!r} is not true/false",
-                                  row=i + 1, column="success")
+        raise DemonstrationsError(
+            path, f"success {col.iloc[i]!r} is not true/false", row=i + 1, column="success"
+        )
     return text.map(lookup).astype(object)

@@ -12,8 +12,12 @@ from afd_bench.demos.table import Demonstrations, domain_name
 from afd_bench.seeding import child_seed
 
 
-def record_demos(domain_factory: Callable[[], Any], teachers: Sequence[Any],
-                 episodes: int | None, seed: np.random.SeedSequence) -> Demonstrations:
+def record_demos(
+    domain_factory: Callable[[], Any],
+    teachers: Sequence[Any],
+    episodes: int | None,
+    seed: np.random.SeedSequence,
+) -> Demonstrations:
     """Let each teacher play ``episodes`` games and record every sample.
 
     With ``episodes=None`` each teacher plays its own session, ``teacher.params["episodes"]``
@@ -42,12 +46,21 @@ def record_demos(domain_factory: Callable[[], Any], teachers: Sequence[Any],
                     break
             succ = info.get("success") if env.metric == "success_rate" else None
             rows[start:] = [(*row, succ) for row in rows[start:]]
-    table = pd.DataFrame(rows, columns=["teacher", "episode", "step", "action", "reward",
-                                        "success"])
-    fx = pd.DataFrame(np.vstack(feats) if feats else np.zeros((0, len(env.feature_names))),
-                      columns=list(env.feature_names)).astype(np.int64)
-    table = pd.concat([table[["teacher", "episode", "step"]], fx,
-                       table[["action", "reward", "success"]]], axis=1)
-    return Demonstrations(table, tuple(env.feature_names), tuple(env.cardinalities),
-                          tuple(env.action_names), domain_name(env),
-                          {"teachers": [t.to_json() for t in teachers]})
+    table = pd.DataFrame(
+        rows, columns=["teacher", "episode", "step", "action", "reward", "success"]
+    )
+    fx = pd.DataFrame(
+        np.vstack(feats) if feats else np.zeros((0, len(env.feature_names))),
+        columns=list(env.feature_names),
+    ).astype(np.int64)
+    table = pd.concat(
+        [table[["teacher", "episode", "step"]], fx, table[["action", "reward", "success"]]], axis=1
+    )
+    return Demonstrations(
+        table,
+        tuple(env.feature_names),
+        tuple(env.cardinalities),
+        tuple(env.action_names),
+        domain_name(env),
+        {"teachers": [t.to_json() for t in teachers]},
+    )

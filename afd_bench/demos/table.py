@@ -76,14 +76,24 @@ class Demonstrations:
         return len(self.table)
 
     def metadata(self) -> dict[str, Any]:
-        return {"domain": self.domain, "feature_names": list(self.feature_names),
-                "cardinalities": [int(c) for c in self.cardinalities],
-                "action_names": list(self.action_names), "info": self.info}
+        return {
+            "domain": self.domain,
+            "feature_names": list(self.feature_names),
+            "cardinalities": [int(c) for c in self.cardinalities],
+            "action_names": list(self.action_names),
+            "info": self.info,
+        }
 
     def with_table(self, table: pd.DataFrame) -> Demonstrations:
-        return Demonstrations(table.reset_index(drop=True), self.feature_names,
-                              self.cardinalities, self.action_names, self.domain,
-                              dict(self.info), self.described)
+        return Demonstrations(
+            table.reset_index(drop=True),
+            self.feature_names,
+            self.cardinalities,
+            self.action_names,
+            self.domain,
+            dict(self.info),
+            self.described,
+        )
 
     # -- the paper's filters -------------------------------------------------------------
     def successful(self) -> Demonstrations:
@@ -109,8 +119,9 @@ class Demonstrations:
         t = self.table
         feats = t.loc[:, list(self.feature_names)].to_numpy()
         teacher, episode = t["teacher"].to_numpy(), t["episode"].to_numpy()
-        same_ep = np.concatenate([[False], (teacher[1:] == teacher[:-1])
-                                  & (episode[1:] == episode[:-1])])
+        same_ep = np.concatenate(
+            [[False], (teacher[1:] == teacher[:-1]) & (episode[1:] == episode[:-1])]
+        )
         idle = t["action"].to_numpy() == idle_action
         same_state = np.concatenate([[False], (feats[1:] == feats[:-1]).all(axis=1)])
         redundant = idle & same_ep & same_state
@@ -123,8 +134,9 @@ class Demonstrations:
             redundant |= idle & (pos > keep)
         return self.with_table(t[~redundant])
 
-    def filtered_for(self, domain: Any, keep: str | None = None,
-                     drop_idle: bool | None = None) -> Demonstrations:
+    def filtered_for(
+        self, domain: Any, keep: str | None = None, drop_idle: bool | None = None
+    ) -> Demonstrations:
         """Apply a demo set's filters; record the samples and episodes before and after each.
 
         ``keep``: ``"successful"`` keeps only the episodes that succeeded, ``"all"`` keeps
@@ -145,8 +157,9 @@ class Demonstrations:
             out = out.successful()
             steps.append(_count("successful episodes", out))
         if drop_idle:
-            out = out.drop_idle(getattr(domain, "idle_action", None),
-                                getattr(domain, "idle_keep", None))
+            out = out.drop_idle(
+                getattr(domain, "idle_action", None), getattr(domain, "idle_keep", None)
+            )
             steps.append(_count("without redundant idle samples", out))
         out = out.with_table(out.table)
         out.info["filters"] = {"keep": keep, "drop_idle": drop_idle, "steps": steps}
@@ -170,35 +183,55 @@ class Demonstrations:
         if set(want) != set(have):
             theirs = f" (domain {self.domain})" if self.domain else ""
             raise DemonstrationsError(
-                source, f"has features {_names(have)}{theirs}; domain {domain_id} has "
-                        f"{_names(want)}")
+                source,
+                f"has features {_names(have)}{theirs}; domain {domain_id} has {_names(want)}",
+            )
         cards = dict(zip(have, self.cardinalities, strict=True))
         recorded = self.described
         for name, card in zip(want, domain.cardinalities, strict=True):
             top = int(self.table[name].max()) if len(self.table) else -1
             if recorded and cards[name] != int(card):
                 raise DemonstrationsError(
-                    source, f"feature {name!r} has {cards[name]} values in the file but "
-                            f"{int(card)} in domain {domain_id}", column=name)
+                    source,
+                    f"feature {name!r} has {cards[name]} values in the file but "
+                    f"{int(card)} in domain {domain_id}",
+                    column=name,
+                )
             if top >= int(card):
                 raise DemonstrationsError(
-                    source, f"feature {name!r} takes the value {top}, outside domain "
-                            f"{domain_id}'s range 0..{int(card) - 1}", column=name)
+                    source,
+                    f"feature {name!r} takes the value {top}, outside domain "
+                    f"{domain_id}'s range 0..{int(card) - 1}",
+                    column=name,
+                )
         actions = [str(a) for a in domain.action_names]
         if self.action_names and recorded and list(self.action_names) != actions:
             raise DemonstrationsError(
-                source, f"has actions {_names(list(self.action_names))}; domain {domain_id} "
-                        f"has {_names(actions)}", column="action")
+                source,
+                f"has actions {_names(list(self.action_names))}; domain {domain_id} "
+                f"has {_names(actions)}",
+                column="action",
+            )
         top_action = int(self.table["action"].max()) if len(self.table) else -1
         if top_action >= len(actions):
             raise DemonstrationsError(
-                source, f"action code {top_action} is outside domain {domain_id}'s "
-                        f"{len(actions)} actions ({_names(actions)})", column="action")
-        table = self.table.loc[:, [*self.table.columns[:3], *want,
-                                   *[c for c in self.table.columns[3:] if c not in want]]]
-        return Demonstrations(table.reset_index(drop=True), tuple(want),
-                              tuple(int(c) for c in domain.cardinalities), tuple(actions),
-                              self.domain or domain_id, dict(self.info))
+                source,
+                f"action code {top_action} is outside domain {domain_id}'s "
+                f"{len(actions)} actions ({_names(actions)})",
+                column="action",
+            )
+        table = self.table.loc[
+            :,
+            [*self.table.columns[:3], *want, *[c for c in self.table.columns[3:] if c not in want]],
+        ]
+        return Demonstrations(
+            table.reset_index(drop=True),
+            tuple(want),
+            tuple(int(c) for c in domain.cardinalities),
+            tuple(actions),
+            self.domain or domain_id,
+            dict(self.info),
+        )
 
     def select_teachers(self, names: Sequence[str]) -> Demonstrations:
         return self.with_table(self.table[self.table["teacher"].astype(str).isin(list(names))])
@@ -227,8 +260,9 @@ class Demonstrations:
         suffix = path.suffix.lower()
         if suffix == ".parquet":
             tbl = pa.Table.from_pandas(self.table, preserve_index=False)
-            tbl = tbl.replace_schema_metadata({**(tbl.schema.metadata or {}),
-                                               PARQUET_KEY: meta.encode()})
+            tbl = tbl.replace_schema_metadata(
+                {**(tbl.schema.metadata or {}), PARQUET_KEY: meta.encode()}
+            )
             pq.write_table(tbl, tmp)
         elif suffix == ".csv":
             with open(tmp, "w", newline="") as fh:
@@ -260,5 +294,8 @@ def _count(step: str, demos: Demonstrations) -> dict[str, Any]:
 
 def _names(names: Sequence[str], limit: int = 8) -> str:
     shown = ", ".join(names[:limit])
-    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "") if names \
+    return (
+        shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
+        if names
         else "(none)"
+    )

@@ -46,8 +46,12 @@ class Teacher:
         raise NotImplementedError
 
     def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "skill": self.skill, "style": self.style,
-                "params": dict(self.params)}
+        return {
+            "name": self.name,
+            "skill": self.skill,
+            "style": self.style,
+            "params": dict(self.params),
+        }
 
 
 class Domain(gym.Env):
@@ -79,7 +83,8 @@ class Domain(gym.Env):
     def _init_spaces(self) -> None:
         """Set the Gymnasium spaces from ``cardinalities`` and ``action_names``."""
         self.observation_space = gym.spaces.MultiDiscrete(
-            np.asarray(self.cardinalities, dtype=np.int64))
+            np.asarray(self.cardinalities, dtype=np.int64)
+        )
         self.action_space = gym.spaces.Discrete(len(self.action_names))
 
     def teachers(self) -> Sequence[Teacher]:
@@ -105,9 +110,13 @@ class Domain(gym.Env):
     def describe(self) -> dict[str, Any]:
         """A JSON description of the domain's features and actions."""
         return {
-            "name": self.name, "metric": self.metric, "max_return": self.max_return,
+            "name": self.name,
+            "metric": self.metric,
+            "max_return": self.max_return,
             "feature_names": list(self.feature_names),
             "cardinalities": [int(c) for c in self.cardinalities],
-            "action_names": list(self.action_names), "gamma": self.gamma,
-            "max_steps": self.max_steps, "key_features": list(self.key_features),
+            "action_names": list(self.action_names),
+            "gamma": self.gamma,
+            "max_steps": self.max_steps,
+            "key_features": list(self.key_features),
         }

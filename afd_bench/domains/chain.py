@@ -218,11 +218,15 @@ class Chain(Domain):
             on_path &= a == OPTIMAL[ROW[s]]
             s, lap, _ = self._successor(s, lap, a)
         every = right[U] + right[D]
-        return {"optimal": float(on_path), "optimal_everywhere": float(all(every)),
-                "optimal_states": float(np.mean(every)),
-                "optimal_in_D": float(np.mean(right[D])), "optimal_in_U": float(np.mean(right[U])),
-                "start_value": float(self.values(actions)[0, START]),
-                "optimal_start_value": float(self.values()[0, START])}
+        return {
+            "optimal": float(on_path),
+            "optimal_everywhere": float(all(every)),
+            "optimal_states": float(np.mean(every)),
+            "optimal_in_D": float(np.mean(right[D])),
+            "optimal_in_U": float(np.mean(right[U])),
+            "start_value": float(self.values(actions)[0, START]),
+            "optimal_start_value": float(self.values()[0, START]),
+        }
 
     def is_optimal(self, policy: Any) -> bool:
         """Whether ``policy`` plays the optimal action in every state it visits from the start."""
@@ -232,8 +236,9 @@ class Chain(Domain):
     def _obs(self) -> np.ndarray:
         return self.observation(self._s, self._lap)
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self._t = 0
         if options and options.get("exploring_start"):
@@ -253,15 +258,26 @@ class Chain(Domain):
         self._s = NEXT[self._s][a]
         self._t += 1
         truncated = self._t >= self.max_steps
-        return (self._obs(), reward, False, truncated,
-                {"state": STATE_NAMES[self._s], "step": self._t})
+        return (
+            self._obs(),
+            reward,
+            False,
+            truncated,
+            {"state": STATE_NAMES[self._s], "step": self._t},
+        )
 
     def teachers(self) -> list[Teacher]:
-        return [ChainTeacher("expert", skill="optimal",
-                             style="plays a1 up and a2 down: looks at F1 only"),
-                ChainTeacher("novice", skill="sloppy",
-                             style="like the expert, but a fifth of its moves are random",
-                             params={"slip": 0.2})]
+        return [
+            ChainTeacher(
+                "expert", skill="optimal", style="plays a1 up and a2 down: looks at F1 only"
+            ),
+            ChainTeacher(
+                "novice",
+                skill="sloppy",
+                style="like the expert, but a fifth of its moves are random",
+                params={"slip": 0.2},
+            ),
+        ]
 
 
 @hookimpl

@@ -39,9 +39,17 @@ class GymDomain(Domain):
 
     name = "gym"
 
-    def __init__(self, *, env_id: str = "FrozenLake-v1", make_kwargs: dict[str, Any] | None = None,
-                 factor: bool = True, exploring_steps: int = 20, gamma: float = 1.0,
-                 max_steps: int | None = None, feature_names: list[str] | None = None):
+    def __init__(
+        self,
+        *,
+        env_id: str = "FrozenLake-v1",
+        make_kwargs: dict[str, Any] | None = None,
+        factor: bool = True,
+        exploring_steps: int = 20,
+        gamma: float = 1.0,
+        max_steps: int | None = None,
+        feature_names: list[str] | None = None,
+    ):
         self.env_id = env_id
         self.make_kwargs = dict(make_kwargs or {})
         self.factor = factor
@@ -53,8 +61,11 @@ class GymDomain(Domain):
         self._own_limit = spec_steps is None or max_steps is not None
         self._decode = None
         space = self.env.observation_space
-        if isinstance(space, gym.spaces.Discrete) and factor and hasattr(self.env.unwrapped,
-                                                                          "decode"):
+        if (
+            isinstance(space, gym.spaces.Discrete)
+            and factor
+            and hasattr(self.env.unwrapped, "decode")
+        ):
             decoded = np.array([list(self.env.unwrapped.decode(s)) for s in range(space.n)])
             self._decode = self.env.unwrapped.decode
             cards = (decoded.max(axis=0) + 1).tolist()
@@ -63,14 +74,19 @@ class GymDomain(Domain):
         elif isinstance(space, gym.spaces.MultiDiscrete):
             cards = [int(n) for n in np.asarray(space.nvec).ravel()]
         elif isinstance(space, gym.spaces.Tuple) and all(
-                isinstance(s, gym.spaces.Discrete) for s in space.spaces):
+            isinstance(s, gym.spaces.Discrete) for s in space.spaces
+        ):
             cards = [int(s.n) for s in space.spaces]  # type: ignore[attr-defined]
         else:
-            raise InputError(f"Gymnasium env {env_id!r} has observation space {space}; "
-                             "afd_bench needs Discrete, MultiDiscrete or a Tuple of Discrete")
+            raise InputError(
+                f"Gymnasium env {env_id!r} has observation space {space}; "
+                "afd_bench needs Discrete, MultiDiscrete or a Tuple of Discrete"
+            )
         if not isinstance(self.env.action_space, gym.spaces.Discrete):
-            raise InputError(f"Gymnasium env {env_id!r} has action space "
-                             f"{self.env.action_space}; afd_bench needs Discrete actions")
+            raise InputError(
+                f"Gymnasium env {env_id!r} has action space "
+                f"{self.env.action_space}; afd_bench needs Discrete actions"
+            )
         names = feature_names or [f"x{i}" for i in range(len(cards))]
         if len(names) != len(cards):
             raise InputError(f"feature_names has {len(names)} names for {len(cards)} features")
@@ -90,9 +106,14 @@ class GymDomain(Domain):
         return f"gym:{self.env_id}"
 
     def params(self) -> dict[str, Any]:
-        return {"env_id": self.env_id, "make_kwargs": self.make_kwargs, "factor": self.factor,
-                "exploring_steps": self.exploring_steps, "gamma": self.gamma,
-                "max_steps": self.max_steps}
+        return {
+            "env_id": self.env_id,
+            "make_kwargs": self.make_kwargs,
+            "factor": self.factor,
+            "exploring_steps": self.exploring_steps,
+            "gamma": self.gamma,
+            "max_steps": self.max_steps,
+        }
 
     def _obs(self, raw: Any) -> np.ndarray:
         if self._decode is not None:

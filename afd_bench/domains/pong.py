@@ -177,12 +177,12 @@ class Pong(Domain):
 
     def _obs(self) -> np.ndarray:
         angle = _SLOPE_INDEX[self._vy] + (len(SLOPES) if self._vx > 0 else 0)
-        return np.array((self._py, self._bx >> 1, self._by >> 2, angle, self._oy),
-                        dtype=np.int64)
+        return np.array((self._py, self._bx >> 1, self._by >> 2, angle, self._oy), dtype=np.int64)
 
     # -- Gymnasium API ---------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self._serve()
         if options and options.get("exploring_start"):
@@ -210,8 +210,7 @@ class Pong(Domain):
             return
         states = self._rollout(self.np_random, self.tracker_epsilon)
         pick = states[int(self.np_random.integers(len(states)))]
-        (self._py, self._oy, self._bx, self._by, self._vx, self._vy, self._t,
-         self._hits) = pick
+        (self._py, self._oy, self._bx, self._by, self._vx, self._vy, self._t, self._hits) = pick
 
     def _rollout(self, rng: np.random.Generator, epsilon: float) -> list[tuple[int, ...]]:
         """Play a noisy tracker from the serve; return the states it visited before the end.
@@ -228,8 +227,9 @@ class Pong(Domain):
         rows = rng.integers(N_ROWS, size=8).tolist()
         states: list[tuple[int, ...]] = []
         for i in range(n):
-            states.append((self._py, self._oy, self._bx, self._by, self._vx, self._vy,
-                           self._t, self._hits))
+            states.append(
+                (self._py, self._oy, self._bx, self._by, self._vx, self._vy, self._t, self._hits)
+            )
             if noise[i] < epsilon:
                 a = coin[i]
             else:
@@ -246,11 +246,16 @@ class Pong(Domain):
 
     # -- teachers ----------------------------------------------------------------------------
     def teachers(self) -> list[Teacher]:
-        return [PongTeacher("good", skill="good",
-                            style="re-centres while the ball moves away, follows it in the far "
-                                  "half, heads for the predicted intercept in its own half; "
-                                  "acts on the screen of 1-2 steps ago; rare short lapses",
-                            params=dict(GOOD_TEACHER))]
+        return [
+            PongTeacher(
+                "good",
+                skill="good",
+                style="re-centres while the ball moves away, follows it in the far "
+                "half, heads for the predicted intercept in its own half; "
+                "acts on the screen of 1-2 steps ago; rare short lapses",
+                params=dict(GOOD_TEACHER),
+            )
+        ]
 
 
 #: the ``good`` teacher's traits (see ``PongTeacher``)
@@ -305,8 +310,7 @@ class _BallTracker:
             if bx >> 1 == col and by >> 2 == row:
                 seen.add((bx, by))
         if not seen:  # first screen, or the ball did something it did not expect
-            seen = {(col * X_SUB + i, row * Y_SUB + j) for i in range(X_SUB)
-                    for j in range(Y_SUB)}
+            seen = {(col * X_SUB + i, row * Y_SUB + j) for i in range(X_SUB) for j in range(Y_SUB)}
         self.candidates = [(bx, by, vx, vy) for bx, by in sorted(seen)]
         rows = [intercept_row(bx, by, vx, vy) for bx, by, _, _ in self.candidates]
         return int(round(sum(rows) / len(rows)))
@@ -315,10 +319,18 @@ class _BallTracker:
 class _PongAgent(TeacherAgent):
     """One game of a ``PongTeacher``: its recent perceptions, presses and current lapse."""
 
-    def __init__(self, rng: np.random.Generator, latency: tuple[int, int] = (1, 2),
-                 compensate: int = 0, lapse: float = 0.0, lapse_steps: tuple[int, int] = (1, 1),
-                 react_col: int = N_COLS, far: str = "centre", aims: tuple[int, ...] = (0,),
-                 aim_sd: float = 0.0):
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        latency: tuple[int, int] = (1, 2),
+        compensate: int = 0,
+        lapse: float = 0.0,
+        lapse_steps: tuple[int, int] = (1, 1),
+        react_col: int = N_COLS,
+        far: str = "centre",
+        aims: tuple[int, ...] = (0,),
+        aim_sd: float = 0.0,
+    ):
         if far not in ("ball", "centre"):
             raise ValueError(f"far must be 'ball' or 'centre', got {far!r}")
         self.rng = rng
@@ -358,7 +370,7 @@ class _PongAgent(TeacherAgent):
             return self.lapse_key
         delay = min(int(rng.integers(self.latency[0], self.latency[1] + 1)), len(self.seen) - 1)
         paddle, target, aiming = self.seen[-1 - delay]
-        for a in self.presses[len(self.presses) - min(delay, self.compensate):]:
+        for a in self.presses[len(self.presses) - min(delay, self.compensate) :]:
             paddle += -1 if a == UP else 1
         if aiming and not self.aiming:
             self.aim = self.aims[int(rng.integers(len(self.aims)))]

@@ -65,8 +65,10 @@ def _md_table(df: Any) -> str:
         return ""
     head = "| " + " | ".join(md_escape(c) for c in df.columns) + " |"
     rule = "|" + "|".join("---" for _ in df.columns) + "|"
-    body = ["| " + " | ".join(md_escape("" if v is None else v) for v in row) + " |"
-            for row in df.itertuples(index=False, name=None)]
+    body = [
+        "| " + " | ".join(md_escape("" if v is None else v) for v in row) + " |"
+        for row in df.itertuples(index=False, name=None)
+    ]
     return "\n".join([head, rule, *body]) + "\n"
 
 
@@ -74,9 +76,12 @@ def render_markdown(results: Sequence[Any], title: str = "afd_bench report") -> 
     """The report's tables as Markdown, one section per (domain, demo set)."""
     results = list(results)
     statuses = [r.status for r in results]
-    out = [f"# {md_escape(title)}\n",
-           f"{len(results)} runs: {statuses.count('ok')} ok, {statuses.count('failed')} failed, "
-           f"{statuses.count('timeout')} timed out.\n", f"> {SYNTHETIC_NOTE}\n"]
+    out = [
+        f"# {md_escape(title)}\n",
+        f"{len(results)} runs: {statuses.count('ok')} ok, {statuses.count('failed')} failed, "
+        f"{statuses.count('timeout')} timed out.\n",
+        f"> {SYNTHETIC_NOTE}\n",
+    ]
     for (domain, demos), runs in tables.groups(results).items():
         max_return = tables.domain_max_return(domain, runs)
         out.append(f"## {md_escape(domain)} — demos: {md_escape(demos)}\n")

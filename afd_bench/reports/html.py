@@ -24,14 +24,14 @@ from markupsafe import Markup
 import afd_bench.reports.plots as plots
 import afd_bench.reports.tables as tables
 
-__all__ = ["SYNTHETIC_NOTE", "MARKOV_EXPLANATION", "build_context", "render_html",
-           "write_html"]
+__all__ = ["SYNTHETIC_NOTE", "MARKOV_EXPLANATION", "build_context", "render_html", "write_html"]
 
 SYNTHETIC_NOTE = (
     "The teachers here are synthetic stand-ins for the paper's human subjects, so our figures "
     "will differ from the paper's. The claims to reproduce are the orderings and ratios: AfD "
     "far above direct LfD, AfD at or above the teachers, AfD needing far fewer episodes than "
-    "RL alone, and RL on the raw state failing while its table grows linearly.")
+    "RL alone, and RL on the raw state failing while its table grows linearly."
+)
 
 MARKOV_EXPLANATION = (
     "Selecting only the features the teacher's actions depend on collapses states with "
@@ -40,21 +40,31 @@ MARKOV_EXPLANATION = (
     "reward and lead to the same next abstract state, so a bootstrapped target (reward plus "
     "the value of the next state, as in Q-learning) is identical for both and cannot tell "
     "them apart. Monte Carlo control learns from the actual returns of whole episodes, which "
-    "differ between the two actions when γ < 1, so it still finds the best action.")
+    "differ between the two actions when γ < 1, so it still finds the best action."
+)
 
 
 def _environment() -> Environment:
-    return Environment(loader=PackageLoader("afd_bench.reports"), autoescape=True,
-                       trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+    return Environment(
+        loader=PackageLoader("afd_bench.reports"),
+        autoescape=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
 
 
 def _table(df: Any) -> dict[str, Any]:
     """A DataFrame of display values as ``{"headers": [...], "rows": [[...], ...]}`` (str)."""
     if df is None or df.empty:
         return {"headers": [], "rows": []}
-    return {"headers": [str(c) for c in df.columns],
-            "rows": [["" if v is None else str(v) for v in row]
-                     for row in df.itertuples(index=False, name=None)]}
+    return {
+        "headers": [str(c) for c in df.columns],
+        "rows": [
+            ["" if v is None else str(v) for v in row]
+            for row in df.itertuples(index=False, name=None)
+        ],
+    }
 
 
 def _versions(results: Sequence[Any]) -> list[tuple[str, str]]:
@@ -73,8 +83,7 @@ def _versions(results: Sequence[Any]) -> list[tuple[str, str]]:
     return out
 
 
-def _curves(rows: Sequence[tuple[str, list[Any]]]
-            ) -> tuple[dict[str, list[Any]], dict[str, float]]:
+def _curves(rows: Sequence[tuple[str, list[Any]]]) -> tuple[dict[str, list[Any]], dict[str, float]]:
     """Learning curves per trained method, and reference levels of untrained ones."""
     curves: dict[str, list[Any]] = {}
     refs: dict[str, float] = {}
@@ -84,8 +93,9 @@ def _curves(rows: Sequence[tuple[str, list[Any]]]
         if cs:
             curves[method] = cs
             continue
-        vals = [float(r.metrics["final_mean"]) for r in ok
-                if r.metrics.get("final_mean") is not None]
+        vals = [
+            float(r.metrics["final_mean"]) for r in ok if r.metrics.get("final_mean") is not None
+        ]
         if vals and tables.row_kind(runs[0].spec) in ("teacher", "lfd"):
             refs[method] = float(np.mean(vals))
     return curves, refs
@@ -117,14 +127,27 @@ def _cell_maps(freq: Any, runs: Sequence[Any], key: str) -> list[dict[str, Any]]
     """Frogger-style maps, one per selector, when every chosen feature names a cell."""
     if freq.empty or not all(plots.parse_cell(f) for f in freq["feature"]):
         return []
-    names = sorted({f for r in runs if r.status == "ok" for f in (r.selected_features or ())
-                    if plots.parse_cell(f)})
+    names = sorted(
+        {
+            f
+            for r in runs
+            if r.status == "ok"
+            for f in (r.selected_features or ())
+            if plots.parse_cell(f)
+        }
+    )
     maps = []
     for i, sel in enumerate(sorted(freq["selector"].unique())):
         sub = freq[freq["selector"] == sel]
         fractions = dict(zip(sub["feature"], sub["fraction"], strict=True))
-        svg = plots.axes_svg(plots.plot_cell_map, f"{key}-map-{i}", size=(3.6, 3.4),
-                             fractions=fractions, names=names, title=str(sel))
+        svg = plots.axes_svg(
+            plots.plot_cell_map,
+            f"{key}-map-{i}",
+            size=(3.6, 3.4),
+            fractions=fractions,
+            names=names,
+            title=str(sel),
+        )
         maps.append({"selector": str(sel), "svg": Markup(svg)})
     return maps
 
@@ -139,9 +162,11 @@ def _demo_filters(runs: Sequence[Any]) -> str:
     for r in runs:
         for step in ((r.metrics or {}).get("demo_filters") or {}).get("steps") or []:
             by_step.setdefault(str(step["step"]), []).append((step["samples"], step["episodes"]))
-    return " → ".join(f"{name} {int(np.median([s for s, _ in v])):,} samples "
-                      f"({int(np.median([e for _, e in v])):,} episodes)"
-                      for name, v in by_step.items())
+    return " → ".join(
+        f"{name} {int(np.median([s for s, _ in v])):,} samples "
+        f"({int(np.median([e for _, e in v])):,} episodes)"
+        for name, v in by_step.items()
+    )
 
 
 def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[str, Any]:
@@ -154,41 +179,65 @@ def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[s
     figures: list[dict[str, Any]] = []
     if curves:
         for x in ("episodes", "steps"):
-            svg = plots.axes_svg(plots.plot_learning_curves, f"{key}-curve-{x}",
-                                 curves=curves, x=x, metric=metric, references=refs)
-            figures.append({"title": f"Learning curves: {metric.replace('_', ' ')} vs {x} "
-                                     "(mean with 95% CI band over seeds)",
-                            "svg": Markup(svg)})
+            svg = plots.axes_svg(
+                plots.plot_learning_curves,
+                f"{key}-curve-{x}",
+                curves=curves,
+                x=x,
+                metric=metric,
+                references=refs,
+            )
+            figures.append(
+                {
+                    "title": f"Learning curves: {metric.replace('_', ' ')} vs {x} "
+                    "(mean with 95% CI band over seeds)",
+                    "svg": Markup(svg),
+                }
+            )
         log_y = _wants_log(curves)
-        svg = plots.axes_svg(plots.plot_policy_size, f"{key}-size", curves=curves,
-                             log_y=log_y)
-        figures.append({"title": "Policy size vs steps" + (" (log scale)" if log_y else ""),
-                        "svg": Markup(svg)})
+        svg = plots.axes_svg(plots.plot_policy_size, f"{key}-size", curves=curves, log_y=log_y)
+        figures.append(
+            {
+                "title": "Policy size vs steps" + (" (log scale)" if log_y else ""),
+                "svg": Markup(svg),
+            }
+        )
     freq = tables.feature_frequency(runs)
     bars = None
     if not freq.empty:
         n_feats = min(20, freq["feature"].nunique())
         height = 1.0 + 0.22 * n_feats * max(1, freq["selector"].nunique())
-        bars = Markup(plots.axes_svg(plots.plot_feature_frequency, f"{key}-freq",
-                                     size=(6.0, height), freq=freq))
+        bars = Markup(
+            plots.axes_svg(
+                plots.plot_feature_frequency, f"{key}-freq", size=(6.0, height), freq=freq
+            )
+        )
     features, more_features = _split_features(tables.feature_frequency_wide(freq))
-    markov = (tables.markov_break_table(runs, max_return=max_return)
-              if domain == tables.MARKOV_DOMAIN else None)
+    markov = (
+        tables.markov_break_table(runs, max_return=max_return)
+        if domain == tables.MARKOV_DOMAIN
+        else None
+    )
     ok = [r for r in runs if r.status == "ok"]
     samples = [r.metrics.get("n_demo_samples") for r in ok if r.metrics.get("n_demo_samples")]
-    episodes = [r.metrics.get("n_demo_episodes") for r in ok
-                if r.metrics.get("n_demo_episodes")]
+    episodes = [r.metrics.get("n_demo_episodes") for r in ok if r.metrics.get("n_demo_episodes")]
     return {
-        "anchor": f"section-{index}", "domain": domain, "demos": demos,
-        "n_runs": len(runs), "n_ok": len(ok),
+        "anchor": f"section-{index}",
+        "domain": domain,
+        "demos": demos,
+        "n_runs": len(runs),
+        "n_ok": len(ok),
         "demo_samples": int(np.median(samples)) if samples else None,
         "demo_episodes": int(np.median(episodes)) if episodes else None,
         "demo_filters": _demo_filters(ok),
-        "max_return": None if max_return is None or not math.isfinite(max_return)
+        "max_return": None
+        if max_return is None or not math.isfinite(max_return)
         else tables.format_value(max_return),
         "comparison": _table(tables.format_comparison(comp)),
-        "features": _table(features), "more_features": _table(more_features),
-        "feature_bars": bars, "maps": _cell_maps(freq, runs, key),
+        "features": _table(features),
+        "more_features": _table(more_features),
+        "feature_bars": bars,
+        "maps": _cell_maps(freq, runs, key),
         "figures": figures,
         "markov": None if markov is None or markov.empty else _table(tables.format_markov(markov)),
         "failed": _table(tables.failed_runs_table(runs)),
@@ -200,15 +249,21 @@ def build_context(results: Sequence[Any], title: str = "afd_bench report") -> di
     """Everything the template shows, as plain strings, numbers and SVG markup."""
     results = list(results)
     statuses = [r.status for r in results]
-    sections = [_section(i, domain, demos, runs)
-                for i, ((domain, demos), runs) in enumerate(tables.groups(results).items())]
+    sections = [
+        _section(i, domain, demos, runs)
+        for i, ((domain, demos), runs) in enumerate(tables.groups(results).items())
+    ]
     return {
         "title": title,
-        "n_runs": len(results), "n_ok": statuses.count("ok"),
-        "n_failed": statuses.count("failed"), "n_timeout": statuses.count("timeout"),
+        "n_runs": len(results),
+        "n_ok": statuses.count("ok"),
+        "n_failed": statuses.count("failed"),
+        "n_timeout": statuses.count("timeout"),
         "n_other": sum(s not in ("ok", "failed", "timeout") for s in statuses),
-        "versions": _versions(results), "note": SYNTHETIC_NOTE,
-        "markov_explanation": MARKOV_EXPLANATION, "sections": sections,
+        "versions": _versions(results),
+        "note": SYNTHETIC_NOTE,
+        "markov_explanation": MARKOV_EXPLANATION,
+        "sections": sections,
         "failed": _table(tables.failed_runs_table(results)),
     }
 
@@ -218,8 +273,9 @@ def render_html(results: Sequence[Any], title: str = "afd_bench report") -> str:
     return _environment().get_template("report.html.j2").render(**build_context(results, title))
 
 
-def write_html(results: Sequence[Any], path: str | os.PathLike[str],
-               title: str = "afd_bench report") -> Path:
+def write_html(
+    results: Sequence[Any], path: str | os.PathLike[str], title: str = "afd_bench report"
+) -> Path:
     """Write the report to ``path`` atomically (a temporary file, then a rename).
 
     A reader never sees a half-written page, and a failure while rendering leaves any

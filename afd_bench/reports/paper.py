@@ -88,26 +88,66 @@ class PaperFigure:
 PAPER_FIGURES: tuple[PaperFigure, ...] = (
     # Table 1: Pong with 23 good demonstration episodes (average return; maximum 60).
     PaperFigure("Table 1", "pong", "*", "teacher", "56.5", 56.5),
-    PaperFigure("Table 1", "pong", "*", "rl", "60.0 after 2554 episodes (Sarsa)", 60.0, 2554,
-                solver=_is_sarsa),
+    PaperFigure(
+        "Table 1",
+        "pong",
+        "*",
+        "rl",
+        "60.0 after 2554 episodes (Sarsa)",
+        60.0,
+        2554,
+        solver=_is_sarsa,
+    ),
     PaperFigure("Table 1", "pong", "*", "lfd", "15.7", 15.7),
-    PaperFigure("Table 1", "pong", "*", "afd", "60.0 after 59 episodes", 60.0, 59,
-                selector="c45greedy", solver=_is_monte_carlo),
+    PaperFigure(
+        "Table 1",
+        "pong",
+        "*",
+        "afd",
+        "60.0 after 59 episodes",
+        60.0,
+        59,
+        selector="c45greedy",
+        solver=_is_monte_carlo,
+    ),
     # Table 2: Frogger, all 14 teachers (464 demonstrations, 17221 samples); success rate.
     PaperFigure("Table 2", "frogger", "all", "teacher", "31%–55%"),
     PaperFigure("Table 2", "frogger", "all", "lfd", "43.9%", 0.439),
-    PaperFigure("Table 2", "frogger", "all", "afd", "97.0%", 0.970, selector="cfsvoting",
-                solver=_is_monte_carlo),
-    PaperFigure("Table 2", "frogger", "all", "afd", "97.4%", 0.974, selector="c45greedy",
-                solver=_is_monte_carlo),
+    PaperFigure(
+        "Table 2",
+        "frogger",
+        "all",
+        "afd",
+        "97.0%",
+        0.970,
+        selector="cfsvoting",
+        solver=_is_monte_carlo,
+    ),
+    PaperFigure(
+        "Table 2",
+        "frogger",
+        "all",
+        "afd",
+        "97.4%",
+        0.974,
+        selector="c45greedy",
+        solver=_is_monte_carlo,
+    ),
     # Table 3: Frogger, the best player's 24 demonstrations (1252 samples).
     PaperFigure("Table 3", "frogger", "best", "teacher", "55%", 0.55),
     PaperFigure("Table 3", "frogger", "best", "lfd", "17.1%", 0.171),
-    PaperFigure("Table 3", "frogger", "best", "afd", "88.3%", 0.883, selector="c45greedy",
-                solver=_is_monte_carlo),
+    PaperFigure(
+        "Table 3",
+        "frogger",
+        "best",
+        "afd",
+        "88.3%",
+        0.883,
+        selector="c45greedy",
+        solver=_is_monte_carlo,
+    ),
     # Sec. 4.2 / Figs. 3-4: RL on Frogger's raw state space.
-    PaperFigure("Sec. 4.2", "frogger", "*", "rl",
-                "<0.2% after ~1.7M steps; table grew to 19 GB"),
+    PaperFigure("Sec. 4.2", "frogger", "*", "rl", "<0.2% after ~1.7M steps; table grew to 19 GB"),
 )
 
 #: Fig. 1 / Sec. 3.2: which solver can learn the best action in the collapsed state.
@@ -117,8 +157,9 @@ MARKOV_CLAIMS: dict[str, str] = {
 }
 
 
-def paper_figure(domain: str, demos: str, kind: str, selector: str = "",
-                 solver: str = "") -> PaperFigure | None:
+def paper_figure(
+    domain: str, demos: str, kind: str, selector: str = "", solver: str = ""
+) -> PaperFigure | None:
     """The paper's figure for our row, or None where the paper reports none."""
     for fig in PAPER_FIGURES:
         if fig.matches(domain, demos, kind, selector, solver):

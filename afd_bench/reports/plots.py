@@ -54,8 +54,18 @@ _RC: dict[str, Any] = {
     "grid.alpha": 0.3,
     "savefig.bbox": "standard",
 }
-_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2",
-           "#7f7f7f", "#bcbd22", "#17becf")
+_COLORS = (
+    "#1f77b4",
+    "#d62728",
+    "#2ca02c",
+    "#ff7f0e",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
+)
 
 
 def _safe_label(text: Any) -> str:
@@ -64,8 +74,9 @@ def _safe_label(text: Any) -> str:
     return " " + s if s.startswith("_") else s
 
 
-def render_svg(draw: Callable[[Figure], Any], key: str, size: tuple[float, float] = (6.0, 3.6)
-               ) -> str:
+def render_svg(
+    draw: Callable[[Figure], Any], key: str, size: tuple[float, float] = (6.0, 3.6)
+) -> str:
     """Draw a figure with ``draw(fig)`` and return it as inline SVG markup.
 
     Args:
@@ -92,8 +103,9 @@ def render_svg(draw: Callable[[Figure], Any], key: str, size: tuple[float, float
     return text
 
 
-def axes_svg(plot: Callable[..., Any], key: str, size: tuple[float, float] = (6.0, 3.6),
-             **kwargs: Any) -> str:
+def axes_svg(
+    plot: Callable[..., Any], key: str, size: tuple[float, float] = (6.0, 3.6), **kwargs: Any
+) -> str:
     """Inline SVG of one axes drawn by ``plot(ax, **kwargs)`` (one of the ``plot_*`` helpers)."""
 
     def draw(fig: Figure) -> None:
@@ -109,9 +121,14 @@ def _prefix_ids(svg: str, tag: str) -> str:
     return re.sub(r"url\(#([^)]+)\)", lambda m: f"url(#{tag}-{m.group(1)})", svg)
 
 
-def plot_band(ax: Any, band: CurveBand, label: str, color: str | None = None,
-              scale: float = 1.0, bounds: tuple[float | None, float | None] = (None, None)
-              ) -> Any:
+def plot_band(
+    ax: Any,
+    band: CurveBand,
+    label: str,
+    color: str | None = None,
+    scale: float = 1.0,
+    bounds: tuple[float | None, float | None] = (None, None),
+) -> Any:
     """Draw a mean line (as steps) with its CI band.
 
     Args:
@@ -127,21 +144,38 @@ def plot_band(ax: Any, band: CurveBand, label: str, color: str | None = None,
     if not ok.any():
         return ax
     x = band.x[ok]
-    ax.plot(x, band.mean[ok] * scale, drawstyle="steps-post", color=color, lw=1.6,
-            label=_safe_label(label))
+    ax.plot(
+        x,
+        band.mean[ok] * scale,
+        drawstyle="steps-post",
+        color=color,
+        lw=1.6,
+        label=_safe_label(label),
+    )
     lo, hi = band.low[ok] * scale, band.high[ok] * scale
     defined = np.isfinite(lo) & np.isfinite(hi)
     if defined.any():
         lo, hi = np.clip(lo, bounds[0], bounds[1]), np.clip(hi, bounds[0], bounds[1])
-        ax.fill_between(x, np.where(defined, lo, np.nan), np.where(defined, hi, np.nan),
-                        step="post", color=color, alpha=0.2, lw=0)
+        ax.fill_between(
+            x,
+            np.where(defined, lo, np.nan),
+            np.where(defined, hi, np.nan),
+            step="post",
+            color=color,
+            alpha=0.2,
+            lw=0,
+        )
     return ax
 
 
-def plot_learning_curves(ax: Any, curves: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]],
-                         x: str = "episodes", metric: str = "return",
-                         references: Mapping[str, float] | None = None,
-                         max_points: int = 200) -> Any:
+def plot_learning_curves(
+    ax: Any,
+    curves: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]],
+    x: str = "episodes",
+    metric: str = "return",
+    references: Mapping[str, float] | None = None,
+    max_points: int = 200,
+) -> Any:
     """Metric vs ``x`` (``episodes`` or ``steps``), one mean ± 95% CI band per method.
 
     Args:
@@ -161,8 +195,13 @@ def plot_learning_curves(ax: Any, curves: Mapping[str, Sequence[Sequence[Mapping
         plot_band(ax, band, label, _COLORS[i % len(_COLORS)], scale, bounds)
     for j, (label, level) in enumerate((references or {}).items()):
         if level is not None and np.isfinite(level):
-            ax.axhline(float(level) * scale, ls="--", lw=1.1,
-                       color=_COLORS[(i + 1 + j) % len(_COLORS)], label=_safe_label(label))
+            ax.axhline(
+                float(level) * scale,
+                ls="--",
+                lw=1.1,
+                color=_COLORS[(i + 1 + j) % len(_COLORS)],
+                label=_safe_label(label),
+            )
     ax.set_xlabel("training episodes" if x == "episodes" else "environment steps")
     ax.set_ylabel("success rate (%)" if metric == "success_rate" else "return")
     if ax.get_legend_handles_labels()[0]:
@@ -170,8 +209,12 @@ def plot_learning_curves(ax: Any, curves: Mapping[str, Sequence[Sequence[Mapping
     return ax
 
 
-def plot_policy_size(ax: Any, curves: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]],
-                     log_y: bool = False, max_points: int = 200) -> Any:
+def plot_policy_size(
+    ax: Any,
+    curves: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]],
+    log_y: bool = False,
+    max_points: int = 200,
+) -> Any:
     """Policy size (stored state-action values) vs environment steps, mean ± CI per method."""
     for i, (label, cs) in enumerate(curves.items()):
         band = aggregate_curves(cs, x="steps", y="policy_size", max_points=max_points)
@@ -203,8 +246,13 @@ def plot_feature_frequency(ax: Any, freq: Any, top: int = 20) -> Any:
     for i, sel in enumerate(selectors):
         sub = freq[freq["selector"] == sel].set_index("feature")["fraction"]
         vals = [100.0 * float(sub.get(f, 0.0)) for f in feats]
-        ax.barh(pos + i * height, vals, height=height, color=_COLORS[i % len(_COLORS)],
-                label=_safe_label(sel))
+        ax.barh(
+            pos + i * height,
+            vals,
+            height=height,
+            color=_COLORS[i % len(_COLORS)],
+            label=_safe_label(sel),
+        )
     ax.set_yticks(pos + height * (len(selectors) - 1) / 2, [str(f) for f in feats])
     ax.invert_yaxis()
     ax.set_xlim(0, 100)
@@ -237,8 +285,9 @@ def _offset_label(v: int, axis: str) -> str:
     return f"{abs(v)}{('u' if v > 0 else 'd') if axis == 'row' else ('r' if v > 0 else 'l')}"
 
 
-def cell_grid(fractions: Mapping[str, float], names: Sequence[str] = (), margin: int = 1
-              ) -> tuple[np.ndarray, list[int], list[int]]:
+def cell_grid(
+    fractions: Mapping[str, float], names: Sequence[str] = (), margin: int = 1
+) -> tuple[np.ndarray, list[int], list[int]]:
     """The cells around the frog as a matrix of "chosen in this fraction of seeds".
 
     Args:
@@ -277,22 +326,29 @@ def cell_grid(fractions: Mapping[str, float], names: Sequence[str] = (), margin:
     return grid, rows, cols
 
 
-def plot_cell_map(ax: Any, fractions: Mapping[str, float], names: Sequence[str] = (),
-                  title: str = "") -> Any:
+def plot_cell_map(
+    ax: Any, fractions: Mapping[str, float], names: Sequence[str] = (), title: str = ""
+) -> Any:
     """Map of the cells around the frog (``F``), coloured by how often each was chosen."""
     grid, rows, cols = cell_grid(fractions, names)
     shown = np.ma.masked_invalid(grid * 100.0)
     cmap = mpl.colormaps["Greens"].with_extremes(bad="#eeeeee")
     im = ax.imshow(shown, cmap=cmap, vmin=0, vmax=100, aspect="equal", interpolation="nearest")
     fi, fj = rows.index(0), cols.index(0)
-    ax.text(fj, fi, "F", ha="center", va="center", fontsize=9, fontweight="bold",
-            color="#b00000")
+    ax.text(fj, fi, "F", ha="center", va="center", fontsize=9, fontweight="bold", color="#b00000")
     for i in range(len(rows)):
         for j in range(len(cols)):
             v = grid[i, j]
             if np.isfinite(v) and v > 0:
-                ax.text(j, i, f"{100 * v:.0f}", ha="center", va="center", fontsize=6,
-                        color="white" if v > 0.6 else "black")
+                ax.text(
+                    j,
+                    i,
+                    f"{100 * v:.0f}",
+                    ha="center",
+                    va="center",
+                    fontsize=6,
+                    color="white" if v > 0.6 else "black",
+                )
     ax.set_xticks(range(len(cols)), [_offset_label(c, "col") for c in cols], fontsize=7)
     ax.set_yticks(range(len(rows)), [_offset_label(r, "row") for r in rows], fontsize=7)
     ax.grid(False)

@@ -16,13 +16,38 @@ import pandas as pd
 
 #: Fields of one run in the JSON and CSV outputs, in order.
 RUN_FIELDS = (
-    "run_id", "experiment", "label", "domain", "demos", "selector", "solver", "seed", "scale",
-    "status", "error", "metric", "final_mean", "episodes", "episodes_to_converge",
-    "episodes_to_max", "steps", "steps_to_converge", "policy_size", "selected_features",
-    "n_selected", "selection_seconds", "solver_seconds", "wall_seconds", "n_demo_samples",
-    "n_demo_episodes", "demo_keep", "demo_drop_idle", "n_demo_samples_recorded",
+    "run_id",
+    "experiment",
+    "label",
+    "domain",
+    "demos",
+    "selector",
+    "solver",
+    "seed",
+    "scale",
+    "status",
+    "error",
+    "metric",
+    "final_mean",
+    "episodes",
+    "episodes_to_converge",
+    "episodes_to_max",
+    "steps",
+    "steps_to_converge",
+    "policy_size",
+    "selected_features",
+    "n_selected",
+    "selection_seconds",
+    "solver_seconds",
+    "wall_seconds",
+    "n_demo_samples",
+    "n_demo_episodes",
+    "demo_keep",
+    "demo_drop_idle",
+    "n_demo_samples_recorded",
     "n_demo_episodes_recorded",
 )
+
 
 def row_kind(spec: Any) -> str:
     """The comparison-table row kind of a run: ``teacher``, ``rl``, ``lfd`` or ``afd``."""
@@ -86,9 +111,12 @@ def run_record(result: Any) -> dict[str, Any]:
     }
     filters = m.get("demo_filters") or {}
     steps = filters.get("steps") or [{}]
-    rec.update(demo_keep=filters.get("keep"), demo_drop_idle=filters.get("drop_idle"),
-               n_demo_samples_recorded=steps[0].get("samples"),
-               n_demo_episodes_recorded=steps[0].get("episodes"))
+    rec.update(
+        demo_keep=filters.get("keep"),
+        demo_drop_idle=filters.get("drop_idle"),
+        n_demo_samples_recorded=steps[0].get("samples"),
+        n_demo_episodes_recorded=steps[0].get("episodes"),
+    )
     for key in RUN_FIELDS:
         if key not in rec:
             rec[key] = _num(m.get(key))

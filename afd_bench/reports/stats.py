@@ -111,9 +111,13 @@ def mean_ci(values: Iterable[Any], confidence: float = 0.95) -> Interval:
     return Interval(m, m - half, m + half, n, confidence)
 
 
-def bootstrap_ci(values: Iterable[Any], rng: np.random.Generator | int,
-                 statistic: Callable[[np.ndarray], float] = np.mean, n_boot: int = 2000,
-                 confidence: float = 0.95) -> Interval:
+def bootstrap_ci(
+    values: Iterable[Any],
+    rng: np.random.Generator | int,
+    statistic: Callable[[np.ndarray], float] = np.mean,
+    n_boot: int = 2000,
+    confidence: float = 0.95,
+) -> Interval:
     """Percentile bootstrap interval of ``statistic`` (resampling values with replacement).
 
     Args:
@@ -150,8 +154,7 @@ def median(values: Iterable[Any]) -> float:
     return float(np.median(x)) if x.size else float("nan")
 
 
-def step_interpolate(x: Sequence[float], y: Sequence[float], grid: Sequence[float]
-                     ) -> np.ndarray:
+def step_interpolate(x: Sequence[float], y: Sequence[float], grid: Sequence[float]) -> np.ndarray:
     """Value of the step function through ``(x, y)`` at each grid point.
 
     At grid point ``g`` the value is ``y`` of the last point with ``x <= g`` (last value
@@ -170,8 +173,9 @@ def step_interpolate(x: Sequence[float], y: Sequence[float], grid: Sequence[floa
     return out.astype(float)
 
 
-def common_grid(curves: Sequence[Sequence[Mapping[str, Any]]], x: str = "episodes",
-                max_points: int = 200) -> np.ndarray:
+def common_grid(
+    curves: Sequence[Sequence[Mapping[str, Any]]], x: str = "episodes", max_points: int = 200
+) -> np.ndarray:
     """An x grid for ``curves``: the union of their x values.
 
     When the union has more than ``max_points`` values (steps rarely coincide across seeds),
@@ -185,9 +189,14 @@ def common_grid(curves: Sequence[Sequence[Mapping[str, Any]]], x: str = "episode
     return np.linspace(xs[0], xs[-1], max_points)
 
 
-def aggregate_curves(curves: Sequence[Sequence[Mapping[str, Any]]], x: str = "episodes",
-                     y: str = "metric", grid: Sequence[float] | None = None,
-                     confidence: float = 0.95, max_points: int = 200) -> CurveBand:
+def aggregate_curves(
+    curves: Sequence[Sequence[Mapping[str, Any]]],
+    x: str = "episodes",
+    y: str = "metric",
+    grid: Sequence[float] | None = None,
+    confidence: float = 0.95,
+    max_points: int = 200,
+) -> CurveBand:
     """Mean and Student-t band of several seeds' curves on a common x grid.
 
     Args:
@@ -204,8 +213,9 @@ def aggregate_curves(curves: Sequence[Sequence[Mapping[str, Any]]], x: str = "ep
     g = common_grid(curves, x, max_points) if grid is None else np.asarray(grid, dtype=float)
     rows = []
     for c in curves:
-        pts = [(float(p[x]), float(p[y])) for p in c
-               if p.get(x) is not None and p.get(y) is not None]
+        pts = [
+            (float(p[x]), float(p[y])) for p in c if p.get(x) is not None and p.get(y) is not None
+        ]
         rows.append(step_interpolate([a for a, _ in pts], [b for _, b in pts], list(g)))
     mat = np.vstack(rows) if rows else np.empty((0, g.size))
     mean = np.full(g.size, np.nan)

@@ -118,8 +118,11 @@ def domain_max_return(domain: str, runs: Sequence[Any] = ()) -> float | None:
 
 def _metric_of(runs: Sequence[Any]) -> str:
     """The group's metric: what its ok runs report, else the registered domain's."""
-    names = Counter(str(r.metrics.get("metric")) for r in runs
-                    if r.status == "ok" and r.metrics and r.metrics.get("metric"))
+    names = Counter(
+        str(r.metrics.get("metric"))
+        for r in runs
+        if r.status == "ok" and r.metrics and r.metrics.get("metric")
+    )
     if names:
         return names.most_common(1)[0][0]
     metric = _domain_attr(runs[0].spec.domain, "metric") if runs else None
@@ -134,12 +137,17 @@ def method_rows(runs: Sequence[Any]) -> list[tuple[str, list[Any]]]:
     """
     by: dict[tuple[int, str, str], list[Any]] = defaultdict(list)
     for r in runs:
-        key = (KIND_ORDER[row_kind(r.spec)], run_label(r.spec),
-               str(getattr(r.spec, "experiment", "") or ""))
+        key = (
+            KIND_ORDER[row_kind(r.spec)],
+            run_label(r.spec),
+            str(getattr(r.spec, "experiment", "") or ""),
+        )
         by[key].append(r)
     several = len({k[2] for k in by}) > 1
-    return [(f"{label} [{exp}]" if several and exp else label, by[(o, label, exp)])
-            for (o, label, exp) in sorted(by)]
+    return [
+        (f"{label} [{exp}]" if several and exp else label, by[(o, label, exp)])
+        for (o, label, exp) in sorted(by)
+    ]
 
 
 def _teacher_range(ok: Sequence[Any]) -> tuple[float, float, str] | None:
@@ -158,9 +166,13 @@ def _teacher_range(ok: Sequence[Any]) -> tuple[float, float, str] | None:
     return min(means.values()), means[best], best
 
 
-def comparison_table(runs: Sequence[Any], domain: str | None = None,
-                     demos: str | None = None, max_return: float | None = None,
-                     confidence: float = 0.95) -> pd.DataFrame:
+def comparison_table(
+    runs: Sequence[Any],
+    domain: str | None = None,
+    demos: str | None = None,
+    max_return: float | None = None,
+    confidence: float = 0.95,
+) -> pd.DataFrame:
     """The comparison table of one (domain, demo set) group; one row per method.
 
     Columns: ``method, kind, selector, solver, experiment, metric, mean, ci_low, ci_high,
@@ -176,7 +188,8 @@ def comparison_table(runs: Sequence[Any], domain: str | None = None,
     demos = demos or runs[0].spec.demos
     metric = _metric_of(runs)
     has_max = max_return is not None or any(
-        (r.metrics or {}).get("episodes_to_max") is not None for r in runs)
+        (r.metrics or {}).get("episodes_to_max") is not None for r in runs
+    )
     out = []
     for method, rs in method_rows(runs):
         ok = [r for r in rs if r.status == "ok"]
@@ -190,24 +203,36 @@ def comparison_table(runs: Sequence[Any], domain: str | None = None,
         keys = [x.get("key_features_kept") for x in m if x.get("key_features_kept") is not None]
         trange = _teacher_range(ok) if kind == "teacher" else None
         fig = paper_figure(domain, demos, kind, spec.selector, spec.solver)
-        out.append({
-            "method": method, "kind": kind, "selector": spec.selector, "solver": spec.solver,
-            "experiment": experiment, "metric": metric,
-            "mean": iv.mean, "ci_low": iv.low, "ci_high": iv.high,
-            "n_ok": len(ok), "n_failed": len(rs) - len(ok),
-            "episodes_to_converge": stats.median(conv), "n_converged": int(conv.size),
-            "episodes_to_max": stats.median(top), "n_max": int(top.size),
-            "steps_to_converge": stats.median(x.get("steps_to_converge") for x in m),
-            "features": stats.median(x.get("n_selected") for x in m),
-            "selection_seconds": stats.median(x.get("selection_seconds") for x in m),
-            "key_features_kept": stats.median(len(k) for k in keys) if keys else float("nan"),
-            "teacher_low": trange[0] if trange else float("nan"),
-            "teacher_high": trange[1] if trange else float("nan"),
-            "best_teacher": trange[2] if trange else "",
-            "n_demo_samples": stats.median(x.get("n_demo_samples") for x in m),
-            "paper": fig.text if fig else "", "paper_source": fig.source if fig else "",
-            "has_max": has_max,
-        })
+        out.append(
+            {
+                "method": method,
+                "kind": kind,
+                "selector": spec.selector,
+                "solver": spec.solver,
+                "experiment": experiment,
+                "metric": metric,
+                "mean": iv.mean,
+                "ci_low": iv.low,
+                "ci_high": iv.high,
+                "n_ok": len(ok),
+                "n_failed": len(rs) - len(ok),
+                "episodes_to_converge": stats.median(conv),
+                "n_converged": int(conv.size),
+                "episodes_to_max": stats.median(top),
+                "n_max": int(top.size),
+                "steps_to_converge": stats.median(x.get("steps_to_converge") for x in m),
+                "features": stats.median(x.get("n_selected") for x in m),
+                "selection_seconds": stats.median(x.get("selection_seconds") for x in m),
+                "key_features_kept": stats.median(len(k) for k in keys) if keys else float("nan"),
+                "teacher_low": trange[0] if trange else float("nan"),
+                "teacher_high": trange[1] if trange else float("nan"),
+                "best_teacher": trange[2] if trange else "",
+                "n_demo_samples": stats.median(x.get("n_demo_samples") for x in m),
+                "paper": fig.text if fig else "",
+                "paper_source": fig.source if fig else "",
+                "has_max": has_max,
+            }
+        )
     return pd.DataFrame(out)
 
 
@@ -265,25 +290,32 @@ def format_comparison(df: pd.DataFrame) -> pd.DataFrame:
         trained = r["kind"] in ("rl", "afd")
         notes = []
         if r["kind"] == "teacher" and math.isfinite(r["teacher_low"]):
-            notes.append(f"per teacher {format_value(r['teacher_low'], metric)}–"
-                         f"{format_value(r['teacher_high'], metric)} (best: {r['best_teacher']})")
+            notes.append(
+                f"per teacher {format_value(r['teacher_low'], metric)}–"
+                f"{format_value(r['teacher_high'], metric)} (best: {r['best_teacher']})"
+            )
         if math.isfinite(r["key_features_kept"]) and r["kind"] == "afd":
             notes.append(f"key features kept: {r['key_features_kept']:.0f}")
         row = {
             "Method": r["method"],
             title: _interval(r["mean"], r["ci_low"], r["ci_high"], r["n_ok"], metric),
             "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
-            "Episodes to converge (median)": _count(r["episodes_to_converge"],
-                                                    r["n_converged"], r["n_ok"], trained),
+            "Episodes to converge (median)": _count(
+                r["episodes_to_converge"], r["n_converged"], r["n_ok"], trained
+            ),
         }
         if has_max:
-            row["Episodes to max (median)"] = _count(r["episodes_to_max"], r["n_max"],
-                                                     r["n_ok"], trained)
-        row["Features (median)"] = ("–" if not math.isfinite(r["features"])
-                                    else f"{r['features']:.0f}")
-        row["Selection time (s)"] = ("–" if r["kind"] != "afd"
-                                     or not math.isfinite(r["selection_seconds"])
-                                     else f"{r['selection_seconds']:.2f}")
+            row["Episodes to max (median)"] = _count(
+                r["episodes_to_max"], r["n_max"], r["n_ok"], trained
+            )
+        row["Features (median)"] = (
+            "–" if not math.isfinite(r["features"]) else f"{r['features']:.0f}"
+        )
+        row["Selection time (s)"] = (
+            "–"
+            if r["kind"] != "afd" or not math.isfinite(r["selection_seconds"])
+            else f"{r['selection_seconds']:.2f}"
+        )
         row["Paper"] = f"{r['paper']} ({r['paper_source']})" if r["paper"] else ""
         row["Notes"] = "; ".join(notes)
         rows.append(row)
@@ -291,8 +323,11 @@ def format_comparison(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _method_signature(spec: Any) -> str:
-    return json.dumps([spec.selector, spec.selector_params, spec.solver, spec.solver_params],
-                      sort_keys=True, default=str)
+    return json.dumps(
+        [spec.selector, spec.selector_params, spec.solver, spec.solver_params],
+        sort_keys=True,
+        default=str,
+    )
 
 
 def _selection_by_seed(runs: Sequence[Any]) -> dict[str, dict[int, list[str]]]:
@@ -347,10 +382,19 @@ def feature_frequency(runs: Sequence[Any]) -> pd.DataFrame:
         counts = Counter(f for feats in seeds.values() for f in set(feats))
         n = len(seeds)
         for feat, c in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])):
-            rows.append({"selector": selector, "feature": feat, "count": c, "n_seeds": n,
-                         "fraction": c / n, "key": feat in key})
-    return pd.DataFrame(rows, columns=["selector", "feature", "count", "n_seeds", "fraction",
-                                       "key"])
+            rows.append(
+                {
+                    "selector": selector,
+                    "feature": feat,
+                    "count": c,
+                    "n_seeds": n,
+                    "fraction": c / n,
+                    "key": feat in key,
+                }
+            )
+    return pd.DataFrame(
+        rows, columns=["selector", "feature", "count", "n_seeds", "fraction", "key"]
+    )
 
 
 def feature_frequency_wide(freq: pd.DataFrame) -> pd.DataFrame:
@@ -382,8 +426,9 @@ def _optimal(r: Any, best: float | None) -> bool | None:
     return float(v) >= best - 1e-9 * max(1.0, abs(best))
 
 
-def markov_break_table(runs: Sequence[Any], max_return: float | None = None,
-                       confidence: float = 0.95) -> pd.DataFrame:
+def markov_break_table(
+    runs: Sequence[Any], max_return: float | None = None, confidence: float = 0.95
+) -> pd.DataFrame:
     """The Markov-break table of the ``chain`` domain (paper Fig. 1).
 
     Rows: abstraction (``selected`` subset vs ``all`` features) × RL solver.  ``optimal`` per
@@ -392,14 +437,14 @@ def markov_break_table(runs: Sequence[Any], max_return: float | None = None,
     Columns: ``abstraction, selector, solver, features, n_ok, n_failed, n_optimal,
     optimal_rate, mean, ci_low, ci_high, paper``.
     """
-    chain = [r for r in runs if r.spec.domain == MARKOV_DOMAIN
-             and r.spec.solver not in NON_RL_SOLVERS]
+    chain = [
+        r for r in runs if r.spec.domain == MARKOV_DOMAIN and r.spec.solver not in NON_RL_SOLVERS
+    ]
     if not chain:
         return pd.DataFrame()
     best = max_return
     if best is None:
-        vals = stats.finite((r.metrics or {}).get("final_mean") for r in chain
-                            if r.status == "ok")
+        vals = stats.finite((r.metrics or {}).get("final_mean") for r in chain if r.status == "ok")
         best = float(vals.max()) if vals.size else None
     by: dict[tuple[int, str, str], list[Any]] = defaultdict(list)
     for r in chain:
@@ -412,14 +457,22 @@ def markov_break_table(runs: Sequence[Any], max_return: float | None = None,
         flags = [f for f in (_optimal(r, best) for r in ok) if f is not None]
         iv = stats.mean_ci([(r.metrics or {}).get("final_mean") for r in ok], confidence)
         feats = Counter(tuple(r.selected_features or ()) for r in ok)
-        rows.append({
-            "abstraction": abstraction, "selector": selector, "solver": solver,
-            "features": ", ".join(feats.most_common(1)[0][0]) if feats else "",
-            "n_ok": len(ok), "n_failed": len(rs) - len(ok), "n_optimal": sum(flags),
-            "optimal_rate": (sum(flags) / len(flags)) if flags else float("nan"),
-            "mean": iv.mean, "ci_low": iv.low, "ci_high": iv.high,
-            "paper": markov_claim(solver, abstraction),
-        })
+        rows.append(
+            {
+                "abstraction": abstraction,
+                "selector": selector,
+                "solver": solver,
+                "features": ", ".join(feats.most_common(1)[0][0]) if feats else "",
+                "n_ok": len(ok),
+                "n_failed": len(rs) - len(ok),
+                "n_optimal": sum(flags),
+                "optimal_rate": (sum(flags) / len(flags)) if flags else float("nan"),
+                "mean": iv.mean,
+                "ci_low": iv.low,
+                "ci_high": iv.high,
+                "paper": markov_claim(solver, abstraction),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -427,28 +480,49 @@ def format_markov(df: pd.DataFrame) -> pd.DataFrame:
     """Display strings for a :func:`markov_break_table`."""
     rows = []
     for r in df.to_dict("records"):
-        where = (f"selected subset ({r['selector']}: {r['features']})"
-                 if r["abstraction"] == "selected" else "all features")
-        rate = ("–" if not math.isfinite(r["optimal_rate"])
-                else f"{100 * r['optimal_rate']:.0f}% ({r['n_optimal']}/{r['n_ok']})")
-        rows.append({
-            "Abstraction": where, "Solver": r["solver"], "Optimal policy": rate,
-            "Return (mean ± 95% CI)": _interval(r["mean"], r["ci_low"], r["ci_high"],
-                                                r["n_ok"], "return"),
-            "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
-            "Paper (Fig. 1)": r["paper"],
-        })
+        where = (
+            f"selected subset ({r['selector']}: {r['features']})"
+            if r["abstraction"] == "selected"
+            else "all features"
+        )
+        rate = (
+            "–"
+            if not math.isfinite(r["optimal_rate"])
+            else f"{100 * r['optimal_rate']:.0f}% ({r['n_optimal']}/{r['n_ok']})"
+        )
+        rows.append(
+            {
+                "Abstraction": where,
+                "Solver": r["solver"],
+                "Optimal policy": rate,
+                "Return (mean ± 95% CI)": _interval(
+                    r["mean"], r["ci_low"], r["ci_high"], r["n_ok"], "return"
+                ),
+                "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
+                "Paper (Fig. 1)": r["paper"],
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def failed_runs_table(runs: Iterable[Any]) -> pd.DataFrame:
     """Runs that did not finish ok: ``run_id, method, domain, demos, seed, status, error``."""
-    rows = [{"run_id": r.run_id, "method": run_label(r.spec), "domain": r.spec.domain,
-             "demos": r.spec.demos, "seed": int(r.spec.seed), "status": r.status,
-             "error": first_line(r.error) or r.status}
-            for r in runs if r.status != "ok"]
-    return pd.DataFrame(rows, columns=["run_id", "method", "domain", "demos", "seed", "status",
-                                       "error"])
+    rows = [
+        {
+            "run_id": r.run_id,
+            "method": run_label(r.spec),
+            "domain": r.spec.domain,
+            "demos": r.spec.demos,
+            "seed": int(r.spec.seed),
+            "status": r.status,
+            "error": first_line(r.error) or r.status,
+        }
+        for r in runs
+        if r.status != "ok"
+    ]
+    return pd.DataFrame(
+        rows, columns=["run_id", "method", "domain", "demos", "seed", "status", "error"]
+    )
 
 
 def selector_warnings_table(runs: Iterable[Any]) -> pd.DataFrame:
@@ -456,8 +530,16 @@ def selector_warnings_table(runs: Iterable[Any]) -> pd.DataFrame:
 
     One row per warning, so that a choice made on weak evidence is not read as a sound one.
     """
-    rows = [{"method": run_label(r.spec), "domain": r.spec.domain, "demos": r.spec.demos,
-             "seed": int(r.spec.seed), "warning": str(w)}
-            for r in runs if r.status == "ok"
-            for w in (r.metrics or {}).get("selector_warnings") or ()]
+    rows = [
+        {
+            "method": run_label(r.spec),
+            "domain": r.spec.domain,
+            "demos": r.spec.demos,
+            "seed": int(r.spec.seed),
+            "warning": str(w),
+        }
+        for r in runs
+        if r.status == "ok"
+        for w in (r.metrics or {}).get("selector_warnings") or ()
+    ]
     return pd.DataFrame(rows, columns=["method", "domain", "demos", "seed", "warning"])

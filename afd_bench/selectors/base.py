@@ -34,16 +34,18 @@ class DemoSelector(SelectorMixin, BaseEstimator):
         episodes = None if episodes is None else np.asarray(episodes)
         for label, arr in (("groups", groups), ("episodes", episodes)):
             if arr is not None and len(arr) != len(y):
-                raise ValueError(f"{label} must have one entry per sample: got {len(arr)} "
-                                 f"for {len(y)} samples")
+                raise ValueError(
+                    f"{label} must have one entry per sample: got {len(arr)} for {len(y)} samples"
+                )
         mask = np.asarray(self._select(X, np.asarray(y), groups, episodes), dtype=bool)
         if mask.shape != (X.shape[1],):
             raise RuntimeError(f"{type(self).__name__} returned a mask of shape {mask.shape}")
         self.support_ = mask
         return self
 
-    def _select(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None,
-                episodes: np.ndarray | None) -> np.ndarray:  # pragma: no cover - interface
+    def _select(
+        self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None, episodes: np.ndarray | None
+    ) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
     def _input_names(self, n_features: int) -> list[str]:

@@ -42,21 +42,24 @@ class NamedFeatures(DemoSelector):
     def _select(self, X, y, groups, episodes):
         wanted = [self.names] if isinstance(self.names, str) else list(self.names)
         if not wanted:
-            raise InputError("selector 'features' needs at least one feature name "
-                             "(features:<name>,<name>)")
+            raise InputError(
+                "selector 'features' needs at least one feature name (features:<name>,<name>)"
+            )
         known = self._input_names(X.shape[1])
         index = {n: j for j, n in enumerate(known)}
         mask = np.zeros(X.shape[1], dtype=bool)
         for n in wanted:
             if is_integer(n):
                 if not 0 <= n < X.shape[1]:
-                    raise InputError(f"selector 'features': column {n} is out of range for "
-                                     f"{X.shape[1]} features")
+                    raise InputError(
+                        f"selector 'features': column {n} is out of range for {X.shape[1]} features"
+                    )
                 mask[n] = True
                 continue
             if str(n) not in index:
-                raise InputError(f"selector 'features': unknown feature {str(n)!r}"
-                                 f"{did_you_mean(str(n), known)}")
+                raise InputError(
+                    f"selector 'features': unknown feature {str(n)!r}{did_you_mean(str(n), known)}"
+                )
             mask[index[str(n)]] = True
         return mask
 

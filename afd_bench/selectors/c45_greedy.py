@@ -80,8 +80,9 @@ AUTO_TEST_PREDICTIONS = 5000
 MAX_REPEATS = 5
 
 
-def _fit_predict(est: Any, X: np.ndarray, y: np.ndarray, folds: Folds, cols: np.ndarray
-                 ) -> np.ndarray:
+def _fit_predict(
+    est: Any, X: np.ndarray, y: np.ndarray, folds: Folds, cols: np.ndarray
+) -> np.ndarray:
     out = np.zeros(len(folds), dtype=np.int64)
     for k, (tr, te) in enumerate(folds):
         model = clone(est).fit(X[np.ix_(tr, cols)], y[tr])
@@ -135,12 +136,23 @@ class C45Greedy(DemoSelector):
 
     name = "c45-greedy"
 
-    def __init__(self, *, tol_step: float = 0.02, tol_total: float = 0.10, cv: int = 10,
-                 repeats: int | str = "auto", tree: str = "cart", max_depth: int | None = None,
-                 min_samples_leaf: int = 1,
-                 split_alpha: float | None = 0.01, random_state: int | None = None,
-                 prefilter: Any = None, fast: bool = True, n_jobs: int | None = None,
-                 callback: Any = None):
+    def __init__(
+        self,
+        *,
+        tol_step: float = 0.02,
+        tol_total: float = 0.10,
+        cv: int = 10,
+        repeats: int | str = "auto",
+        tree: str = "cart",
+        max_depth: int | None = None,
+        min_samples_leaf: int = 1,
+        split_alpha: float | None = 0.01,
+        random_state: int | None = None,
+        prefilter: Any = None,
+        fast: bool = True,
+        n_jobs: int | None = None,
+        callback: Any = None,
+    ):
         self.tol_step = tol_step
         self.tol_total = tol_total
         self.cv = cv
@@ -167,8 +179,9 @@ class C45Greedy(DemoSelector):
         if self.tree not in ("cart", "c45"):
             raise ValueError(f"tree must be 'cart' or 'c45', got {self.tree!r}")
         if not is_integer(self.min_samples_leaf) or self.min_samples_leaf < 1:
-            raise ValueError(f"min_samples_leaf must be an integer >= 1, got "
-                             f"{self.min_samples_leaf!r}")
+            raise ValueError(
+                f"min_samples_leaf must be an integer >= 1, got {self.min_samples_leaf!r}"
+            )
         if self.max_depth is not None and (not is_integer(self.max_depth) or self.max_depth < 1):
             raise ValueError(f"max_depth must be None or an integer >= 1, got {self.max_depth!r}")
         if self.split_alpha is not None and not 0 < self.split_alpha <= 1:
@@ -176,13 +189,17 @@ class C45Greedy(DemoSelector):
 
     def _folds(self, n: int, groups: Any, episodes: Any) -> Folds:
         if n < 2:
-            raise ValueError(f"c45-greedy needs at least 2 samples for cross-validation, got "
-                             f"{n} sample{'' if n == 1 else 's'}")
+            raise ValueError(
+                f"c45-greedy needs at least 2 samples for cross-validation, got "
+                f"{n} sample{'' if n == 1 else 's'}"
+            )
         fold_groups = cv_groups(n, groups, episodes)
         n_groups = len(np.unique(fold_groups))
         if n_groups < 2:
-            raise ValueError("c45-greedy needs at least 2 episodes (or groups) for grouped "
-                             f"cross-validation, got {n_groups}")
+            raise ValueError(
+                "c45-greedy needs at least 2 episodes (or groups) for grouped "
+                f"cross-validation, got {n_groups}"
+            )
         n_splits = min(int(self.cv), n_groups)
         if n_splits == n_groups:
             repeats = 1  # one group a fold: every assignment is the same split
@@ -197,8 +214,10 @@ class C45Greedy(DemoSelector):
         for r in range(repeats):
             state = given if r == 0 else int(seeds[r])  # the first split: as without repeats
             gkf = GroupKFold(n_splits=n_splits, shuffle=state is not None, random_state=state)
-            folds += [(tr.astype(np.intp), te.astype(np.intp))
-                      for tr, te in gkf.split(np.zeros((n, 1)), groups=fold_groups)]
+            folds += [
+                (tr.astype(np.intp), te.astype(np.intp))
+                for tr, te in gkf.split(np.zeros((n, 1)), groups=fold_groups)
+            ]
         return folds
 
     def _start(self, X: np.ndarray, y: np.ndarray, groups: Any, episodes: Any) -> np.ndarray:
@@ -225,8 +244,9 @@ class C45Greedy(DemoSelector):
         names = self._input_names(p)
         S = self._start(X, y, groups, episodes)
         self.prefilter_support_ = S.copy()
-        majority = sum(int(np.count_nonzero(yc[te] == np.argmax(np.bincount(yc[tr]))))
-                       for tr, te in folds)
+        majority = sum(
+            int(np.count_nonzero(yc[te] == np.argmax(np.bincount(yc[tr])))) for tr, te in folds
+        )
         sizes = np.array([len(te) for _, te in folds], dtype=np.float64)
         n_test = int(sizes.sum())  # n x repeats_
         self.accuracy_majority_ = majority / n_test
@@ -238,29 +258,47 @@ class C45Greedy(DemoSelector):
 
         def record(entry: dict[str, Any], per_fold: np.ndarray | None) -> None:
             kept = np.flatnonzero(S).tolist()
-            entry.update(remaining=[names[j] for j in kept], n_remaining=len(kept),
-                         seconds=time.perf_counter() - t0)
+            entry.update(
+                remaining=[names[j] for j in kept],
+                n_remaining=len(kept),
+                seconds=time.perf_counter() - t0,
+            )
             self.trace_.append(entry)
             if per_fold is not None:
                 scores.append(float(per_fold.sum()) / n_test)
                 self.subsets_[len(kept)] = {
-                    "feature_idx": tuple(kept), "feature_names": tuple(entry["remaining"]),
-                    "cv_scores": per_fold / sizes, "avg_score": scores[-1]}
+                    "feature_idx": tuple(kept),
+                    "feature_names": tuple(entry["remaining"]),
+                    "cv_scores": per_fold / sizes,
+                    "avg_score": scores[-1],
+                }
             if self.callback is not None:
                 self.callback(entry)
 
         cur, _, n_eval = evaluate(S, [])
         full = here = int(cur.sum())
-        record({"round": 0, "dropped": None, "dropped_name": None, "accuracy": full / n_test,
-                "cost_step": 0.0, "cost_total": 0.0, "accepted": True,
-                "evaluations": n_eval}, cur)
+        record(
+            {
+                "round": 0,
+                "dropped": None,
+                "dropped_name": None,
+                "accuracy": full / n_test,
+                "cost_step": 0.0,
+                "cost_total": 0.0,
+                "accepted": True,
+                "evaluations": n_eval,
+            },
+            cur,
+        )
         if full <= majority:
             self.trace_[0]["note"] = "no gain over the majority classifier; nothing dropped"
             warnings.warn(
                 f"c45-greedy: the trees predict the actions no better than the most frequent "
                 f"action does ({full / n_test:.1%} against {majority / n_test:.1%} in "
                 f"cross-validation), so no feature can be judged; all {int(S.sum())} are kept",
-                SelectionWarning, stacklevel=3)
+                SelectionWarning,
+                stacklevel=3,
+            )
         rnd = 0
         while full > majority and S.sum() > 1:
             rnd += 1
@@ -272,11 +310,16 @@ class C45Greedy(DemoSelector):
             g, best = int(order[i]), int(totals[i])
             step = (here - best) / (here - majority) if here > majority else float("inf")
             total = (full - best) / (full - majority)
-            entry = {"round": rnd, "dropped": g, "dropped_name": names[g],
-                     "accuracy": best / n_test,
-                     "cost_step": step, "cost_total": total,
-                     "accepted": bool(step <= self.tol_step and total <= self.tol_total),
-                     "evaluations": n_eval}
+            entry = {
+                "round": rnd,
+                "dropped": g,
+                "dropped_name": names[g],
+                "accuracy": best / n_test,
+                "cost_step": step,
+                "cost_total": total,
+                "accepted": bool(step <= self.tol_step and total <= self.tol_total),
+                "evaluations": n_eval,
+            }
             if not entry["accepted"]:
                 record(entry, None)
                 break
@@ -287,8 +330,13 @@ class C45Greedy(DemoSelector):
 
     def _c45(self) -> Any:
         accepted = inspect.signature(C45Classifier).parameters
-        return C45Classifier(**{k: getattr(self, k) for k in accepted
-                                if k in ("max_depth", "min_samples_leaf", "random_state")})
+        return C45Classifier(
+            **{
+                k: getattr(self, k)
+                for k in accepted
+                if k in ("max_depth", "min_samples_leaf", "random_state")
+            }
+        )
 
     def _evaluator(self, X: np.ndarray, y: np.ndarray, n_classes: int, folds: Folds):
         """``(S, candidates) -> (per-fold correct of S, of each candidate's drop, work done)``."""
@@ -297,22 +345,27 @@ class C45Greedy(DemoSelector):
             est = self._c45()
 
             def generic(S, cands):
-                sets = [np.flatnonzero(S)] + [np.flatnonzero(S & (np.arange(len(S)) != g))
-                                              for g in cands]
-                res = Parallel(n_jobs=n_jobs)(delayed(_fit_predict)(est, X, y, folds, c)
-                                              for c in sets)
-                return res[0], np.reshape(res[1:], (len(cands), len(folds))), \
-                    len(sets) * len(folds)
+                sets = [np.flatnonzero(S)] + [
+                    np.flatnonzero(S & (np.arange(len(S)) != g)) for g in cands
+                ]
+                res = Parallel(n_jobs=n_jobs)(
+                    delayed(_fit_predict)(est, X, y, folds, c) for c in sets
+                )
+                return res[0], np.reshape(res[1:], (len(cands), len(folds))), len(sets) * len(folds)
+
             return generic
         d = TreeData(X, y, n_classes, int(self.min_samples_leaf), self.max_depth, self.split_alpha)
         if not self.fast:
+
             def plain(S, cands):
                 d.compact(S)
                 chunks = np.array_split(np.array([-1] + cands), effective_n_jobs(n_jobs))
-                res = Parallel(n_jobs=n_jobs)(delayed(plain_candidates)(d, folds, S, c.tolist())
-                                              for c in chunks if len(c))
+                res = Parallel(n_jobs=n_jobs)(
+                    delayed(plain_candidates)(d, folds, S, c.tolist()) for c in chunks if len(c)
+                )
                 counts = np.concatenate([r for r, _ in res])
                 return counts[0], counts[1:], sum(k for _, k in res)
+
             return plain
         trees = [FoldTrees(d, tr, te) for tr, te in folds]
         rounds = [0]
@@ -334,6 +387,7 @@ class C45Greedy(DemoSelector):
             else:
                 res = np.stack([fold.round(S) for fold in trees], axis=1)
             return res[-1], res[np.asarray(cands, dtype=np.intp)], d.n_hist - before
+
         return fast
 
 

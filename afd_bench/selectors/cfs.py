@@ -89,16 +89,19 @@ class SymmetricUncertainty:
             self._bits = self._bitsets(self.X, self.card)
             value_counts = np.bitwise_count(self._bits).sum(axis=1, dtype=np.int64)
         else:
-            value_counts = np.concatenate([np.bincount(self.X[:, g], minlength=c)
-                                           for g, c in enumerate(self.card)])
-        self._marg = np.add.reduceat(_nlogn(value_counts), self.offsets[:-1]) if self.p else \
-            np.zeros(0)
+            value_counts = np.concatenate(
+                [np.bincount(self.X[:, g], minlength=c) for g, c in enumerate(self.card)]
+            )
+        self._marg = (
+            np.add.reduceat(_nlogn(value_counts), self.offsets[:-1]) if self.p else np.zeros(0)
+        )
         self._nlnn = float(_nlogn(self.n))
         self._cols: dict[int, np.ndarray] = {}
         y_marg = float(_nlogn(np.bincount(self.y, minlength=self.y_card)).sum())
         fast_y = self._bits_pay(self.y_card) and self.y_card * self.n <= _BITSET_LIMIT
-        joint = self._joint(self.y, self.y_card,
-                            self._bitsets(self.y[:, None], [self.y_card]) if fast_y else None)
+        joint = self._joint(
+            self.y, self.y_card, self._bitsets(self.y[:, None], [self.y_card]) if fast_y else None
+        )
         # WEKA correlates (feature, class): the feature is the row attribute.
         su = self._su(self._marg, np.full(self.p, y_marg), joint)
         self.class_corr = np.where(np.abs(su) < _SMALL, 0.0, su).astype(np.float32)
@@ -113,17 +116,19 @@ class SymmetricUncertainty:
             same = np.flatnonzero(card == c)
             step = max(1, _CHUNK_BYTES // max(1, int(c) * self.n))
             for lo in range(0, same.size, step):
-                cols = same[lo:lo + step]
+                cols = same[lo : lo + step]
                 onehot = small[:, cols].T[:, None, :] == np.arange(c, dtype=small.dtype)[:, None]
                 packed = np.packbits(onehot.reshape(cols.size * int(c), self.n), axis=1)
                 at = (offsets[cols][:, None] + np.arange(c)).ravel()
-                rows[at, :packed.shape[1]] = packed
+                rows[at, : packed.shape[1]] = packed
         return rows.view(np.uint64)
 
     def _bits_pay(self, ca: int) -> bool:
         """Whether AND/popcount beats counting codes for a ``ca``-valued column (word ops)."""
-        return self._bits is not None and \
-            ca * self._bits.shape[0] * self._words <= 4 * self.p * self.n + 4096
+        return (
+            self._bits is not None
+            and ca * self._bits.shape[0] * self._words <= 4 * self.p * self.n + 4096
+        )
 
     def _joint(self, a: np.ndarray, ca: int, bits_a: np.ndarray | None) -> np.ndarray:
         """Sum of n ln n over the joint counts of codes ``a`` with each feature."""
@@ -133,9 +138,8 @@ class SymmetricUncertainty:
             step = max(1, _CHUNK_BYTES // max(1, total * self._words * 8))
             cells = np.empty((ca, total), dtype=np.float64)
             for lo in range(0, ca, step):
-                block = bits_a[lo:lo + step, None, :] & bits[None, :, :]
-                cells[lo:lo + step] = _nlogn(np.bitwise_count(block).sum(axis=2,
-                                                                          dtype=np.int64))
+                block = bits_a[lo : lo + step, None, :] & bits[None, :, :]
+                cells[lo : lo + step] = _nlogn(np.bitwise_count(block).sum(axis=2, dtype=np.int64))
             return np.add.reduceat(cells.sum(axis=0), self.offsets[:-1])
         out = np.empty(self.p)
         for g, cg in enumerate(self.card):
@@ -163,7 +167,7 @@ class SymmetricUncertainty:
         if col is None:
             bits_e = None
             if self._bits is not None:
-                bits_e = self._bits[self.offsets[e]:self.offsets[e + 1]]
+                bits_e = self._bits[self.offsets[e] : self.offsets[e + 1]]
             joint = self._joint(self.X[:, e], int(self.card[e]), bits_e)
             # WEKA's row attribute of a pair is the one with the larger index.
             larger = np.arange(self.p) > e
@@ -214,15 +218,17 @@ class SymmetricUncertainty:
         """CFS merit of one subset of feature indexes."""
         subset = sorted(int(f) for f in subset)
         if len(subset) <= _EXACT_ORDER_MAX:
-            return float(self._ordered_merits(np.asarray([subset], dtype=np.int64)
-                                              .reshape(1, len(subset)), subset)[0])
+            return float(
+                self._ordered_merits(
+                    np.asarray([subset], dtype=np.int64).reshape(1, len(subset)), subset
+                )[0]
+            )
         block = self._table(subset)[:, subset]
         num = self.class_corr[subset].astype(np.float64).sum()
         den = len(subset) + (block.sum() - np.trace(block))
         return float(_finish(np.asarray([num]), np.asarray([den]))[0])
 
-    def child_merits(self, node: tuple, forward: bool
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def child_merits(self, node: tuple, forward: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each one-feature addition (or deletion) of ``node``: changed feature, members, merit.
 
         Children of up to 64 features are summed in WEKA's order; larger ones (backward search
@@ -282,8 +288,9 @@ def _children(node: tuple, p: int, forward: bool) -> tuple[np.ndarray, np.ndarra
     parent = np.asarray(node, dtype=np.int64)
     if forward:
         changed = np.setdiff1d(np.arange(p), parent)
-        members = np.sort(np.column_stack([np.broadcast_to(parent, (changed.size, parent.size)),
-                                           changed]), axis=1)
+        members = np.sort(
+            np.column_stack([np.broadcast_to(parent, (changed.size, parent.size)), changed]), axis=1
+        )
     else:
         changed = parent
         keep = ~np.eye(parent.size, dtype=bool)
@@ -292,8 +299,9 @@ def _children(node: tuple, p: int, forward: bool) -> tuple[np.ndarray, np.ndarra
     return changed, members
 
 
-def best_first(su: SymmetricUncertainty, max_stale: int = 5, direction: str = "forward"
-               ) -> tuple[tuple, float, list[dict[str, Any]]]:
+def best_first(
+    su: SymmetricUncertainty, max_stale: int = 5, direction: str = "forward"
+) -> tuple[tuple, float, list[dict[str, Any]]]:
     """WEKA's ``BestFirst`` search over feature subsets, guided by CFS merit.
 
     Returns the best subset (sorted feature indexes), its merit and one trace entry per
@@ -332,8 +340,15 @@ def best_first(su: SymmetricUncertainty, max_stale: int = 5, direction: str = "f
                     best_merit, best_node, best_size = merit, child, len(child)
         if not added:
             stale += 1
-        trace.append({"expanded": list(node), "merit": merit_node,
-                      "best": list(best_node), "best_merit": best_merit, "stale": stale})
+        trace.append(
+            {
+                "expanded": list(node),
+                "merit": merit_node,
+                "best": list(best_node),
+                "best_merit": best_merit,
+                "stale": stale,
+            }
+        )
     return best_node, best_merit, trace
 
 
@@ -364,22 +379,26 @@ def add_locally_predictive(su: SymmetricUncertainty, subset: tuple) -> list[int]
 
 def _check_params(est: Any) -> None:
     if not is_integer(est.max_stale) or est.max_stale < 1:
-        raise ValueError(f"max_stale must be a positive integer (WEKA's -N): got "
-                         f"{est.max_stale!r}")
+        raise ValueError(f"max_stale must be a positive integer (WEKA's -N): got {est.max_stale!r}")
     if est.direction not in DIRECTIONS:
-        raise ValueError(f"direction must be one of {', '.join(DIRECTIONS)}: got "
-                         f"{est.direction!r}")
+        raise ValueError(f"direction must be one of {', '.join(DIRECTIONS)}: got {est.direction!r}")
 
 
-def run_cfs(su: SymmetricUncertainty, max_stale: int, direction: str,
-            locally_predictive: bool) -> dict[str, Any]:
+def run_cfs(
+    su: SymmetricUncertainty, max_stale: int, direction: str, locally_predictive: bool
+) -> dict[str, Any]:
     """One CFS run: best-first search, then (optionally) the locally predictive pass."""
     subset, merit, search = best_first(su, max_stale, direction)
     extra = add_locally_predictive(su, subset) if locally_predictive else []
     final = sorted([*subset, *extra])
-    return {"subset": final, "merit": merit, "search_subset": list(subset),
-            "locally_predictive_added": extra, "expansions": search,
-            "n_correlation_columns": su.n_columns}
+    return {
+        "subset": final,
+        "merit": merit,
+        "search_subset": list(subset),
+        "locally_predictive_added": extra,
+        "expansions": search,
+        "n_correlation_columns": su.n_columns,
+    }
 
 
 class CFS(DemoSelector):
@@ -407,16 +426,21 @@ class CFS(DemoSelector):
 
     name = "cfs"
 
-    def __init__(self, *, max_stale: int = 5, locally_predictive: bool = True,
-                 direction: str = "forward"):
+    def __init__(
+        self, *, max_stale: int = 5, locally_predictive: bool = True, direction: str = "forward"
+    ):
         self.max_stale = max_stale
         self.locally_predictive = locally_predictive
         self.direction = direction
 
     def _select(self, X, y, groups, episodes):
         _check_params(self)
-        result = run_cfs(SymmetricUncertainty(X, y), int(self.max_stale), self.direction,
-                         bool(self.locally_predictive))
+        result = run_cfs(
+            SymmetricUncertainty(X, y),
+            int(self.max_stale),
+            self.direction,
+            bool(self.locally_predictive),
+        )
         self.merit_ = result["merit"]
         self.trace_ = result
         mask = np.zeros(X.shape[1], dtype=bool)
@@ -445,8 +469,14 @@ class CFSVoting(CFS):
 
     name = "cfs-voting"
 
-    def __init__(self, *, threshold: float = 0.5, max_stale: int = 5,
-                 locally_predictive: bool = True, direction: str = "forward"):
+    def __init__(
+        self,
+        *,
+        threshold: float = 0.5,
+        max_stale: int = 5,
+        locally_predictive: bool = True,
+        direction: str = "forward",
+    ):
         self.threshold = threshold
         self.max_stale = max_stale
         self.locally_predictive = locally_predictive
@@ -460,29 +490,40 @@ class CFSVoting(CFS):
         teachers: Any = [] if groups is None else np.unique(groups)
         if len(teachers) <= 1:
             mask = super()._select(X, y, groups, episodes)
-            self.trace_ = {"voting": False, "reason": "one teacher or no groups: plain CFS on "
-                           "all samples", **self.trace_}
+            self.trace_ = {
+                "voting": False,
+                "reason": "one teacher or no groups: plain CFS on all samples",
+                **self.trace_,
+            }
             return mask
         codes, card = _dense_codes(X)
         runs, votes = [], np.zeros(X.shape[1], dtype=np.int64)
         for teacher in teachers:
             rows = groups == teacher
             su = SymmetricUncertainty(codes[rows], y[rows], card)
-            result = run_cfs(su, int(self.max_stale), self.direction,
-                             bool(self.locally_predictive))
+            result = run_cfs(su, int(self.max_stale), self.direction, bool(self.locally_predictive))
             votes[result["subset"]] += 1
-            runs.append({"teacher": teacher.item() if hasattr(teacher, "item") else teacher,
-                         "n_samples": int(rows.sum()), "subset": result["subset"],
-                         "merit": result["merit"]})
+            runs.append(
+                {
+                    "teacher": teacher.item() if hasattr(teacher, "item") else teacher,
+                    "n_samples": int(rows.sum()),
+                    "subset": result["subset"],
+                    "merit": result["merit"],
+                }
+            )
         required = max(1, math.ceil(t * len(teachers) - 1e-9))
         mask = votes >= required
         chosen = np.flatnonzero(mask)
         pooled = SymmetricUncertainty(codes, y, card)
         self.merit_ = pooled.merit(chosen.tolist())
-        self.trace_ = {"voting": True, "n_teachers": len(teachers), "required_votes": required,
-                       "teachers": runs,
-                       "votes": {int(f): int(votes[f]) for f in np.flatnonzero(votes)},
-                       "subset": chosen.tolist()}
+        self.trace_ = {
+            "voting": True,
+            "n_teachers": len(teachers),
+            "required_votes": required,
+            "teachers": runs,
+            "votes": {int(f): int(votes[f]) for f in np.flatnonzero(votes)},
+            "subset": chosen.tolist(),
+        }
         return mask
 
 

@@ -42,9 +42,19 @@ class L1Selector(DemoSelector):
 
     name = "l1"
 
-    def __init__(self, *, tol: float = 0.02, cv: int = 5, n_cs: int = 8, c_range: float = 3.0,
-                 max_iter: int = 1000, patience: int = 2, solver_tol: float = 1e-2,
-                 cv_solver_tol: float = 0.2, random_state: int | None = None):
+    def __init__(
+        self,
+        *,
+        tol: float = 0.02,
+        cv: int = 5,
+        n_cs: int = 8,
+        c_range: float = 3.0,
+        max_iter: int = 1000,
+        patience: int = 2,
+        solver_tol: float = 1e-2,
+        cv_solver_tol: float = 0.2,
+        random_state: int | None = None,
+    ):
         self.tol = tol
         self.cv = cv
         self.n_cs = n_cs
@@ -81,15 +91,21 @@ class L1Selector(DemoSelector):
             raise ValueError(f"n_cs must be at least 1, got {self.n_cs}")
 
     def _solve(self, data, C, previous, tol):
-        return fit_l1_multinomial(data, C, None if previous is None else previous.coef,
-                                  None if previous is None else previous.intercept, tol=tol,
-                                  max_iter=int(self.max_iter))
+        return fit_l1_multinomial(
+            data,
+            C,
+            None if previous is None else previous.coef,
+            None if previous is None else previous.intercept,
+            tol=tol,
+            max_iter=int(self.max_iter),
+        )
 
     def _select(self, X, y, groups, episodes):
         self._check_params()
         p = X.shape[1]
-        enc = OneHotEncoder(categories=[np.arange(int(c) + 1) for c in X.max(axis=0)],
-                            handle_unknown="ignore")
+        enc = OneHotEncoder(
+            categories=[np.arange(int(c) + 1) for c in X.max(axis=0)], handle_unknown="ignore"
+        )
         Z = enc.fit_transform(X).tocsr()
         owner = np.repeat(np.arange(p), [len(c) for c in enc.categories_])
         if len(np.unique(y)) < 2:
@@ -116,19 +132,30 @@ class L1Selector(DemoSelector):
                 fold_fits[i] = self._solve(data, C, fold_fits[i], self.cv_solver_tol)
                 hits += int(np.count_nonzero(labels[fold_fits[i].predict(Z_test)] == y_test))
             kept = self._kept(fit.coef, owner, p)
-            path.append({"C": float(C), "accuracy": hits / len(y), "n_kept": int(kept.sum()),
-                         "kept": np.flatnonzero(kept).tolist(), "n_iter": fit.n_iter,
-                         "solution": fit})
+            path.append(
+                {
+                    "C": float(C),
+                    "accuracy": hits / len(y),
+                    "n_kept": int(kept.sum()),
+                    "kept": np.flatnonzero(kept).tolist(),
+                    "n_iter": fit.n_iter,
+                    "solution": fit,
+                }
+            )
             if self._plateaued(path, base):
                 break
         best_gain = max(e["accuracy"] for e in path) - base
-        ok = [e for e in path if within(e["accuracy"] - base, best_gain, self.tol)
-              and e["n_kept"] > 0]
+        ok = [
+            e for e in path if within(e["accuracy"] - base, best_gain, self.tol) and e["n_kept"] > 0
+        ]
         chosen = min(ok or path, key=lambda e: (e["n_kept"], -e["accuracy"]))
         refit = self._solve(full, chosen["C"], chosen["solution"], self.solver_tol / 10)
         kept = self._kept(refit.coef, owner, p)
-        chosen.update(n_kept=int(kept.sum()), kept=np.flatnonzero(kept).tolist(),
-                      n_iter=chosen["n_iter"] + refit.n_iter)
+        chosen.update(
+            n_kept=int(kept.sum()),
+            kept=np.flatnonzero(kept).tolist(),
+            n_iter=chosen["n_iter"] + refit.n_iter,
+        )
         for e in path:
             del e["solution"]
         self.C_ = chosen["C"]

@@ -23,10 +23,18 @@ class MRMRSelector(RankingSelector):
 
     name = "mrmr"
 
-    def __init__(self, *, scheme: str = "MID", tol: float = 0.02, cv: int = 10,
-                 max_features: int | None = None, lookahead: int | str = "auto",
-                 min_samples_leaf: int = 1, max_depth: int | None = None,
-                 random_state: int | None = None):
+    def __init__(
+        self,
+        *,
+        scheme: str = "MID",
+        tol: float = 0.02,
+        cv: int = 10,
+        max_features: int | None = None,
+        lookahead: int | str = "auto",
+        min_samples_leaf: int = 1,
+        max_depth: int | None = None,
+        random_state: int | None = None,
+    ):
         self.scheme = scheme
         self.tol = tol
         self.cv = cv

@@ -20,9 +20,17 @@ class MutualInfoSelector(RankingSelector):
 
     name = "mutual-info"
 
-    def __init__(self, *, tol: float = 0.02, cv: int = 10, max_features: int | None = None,
-                 lookahead: int | str = "auto", min_samples_leaf: int = 1,
-                 max_depth: int | None = None, random_state: int | None = None):
+    def __init__(
+        self,
+        *,
+        tol: float = 0.02,
+        cv: int = 10,
+        max_features: int | None = None,
+        lookahead: int | str = "auto",
+        min_samples_leaf: int = 1,
+        max_depth: int | None = None,
+        random_state: int | None = None,
+    ):
         self.tol = tol
         self.cv = cv
         self.max_features = max_features

@@ -41,16 +41,28 @@ class RankingSelector(DemoSelector):
         folds = grouped_folds(y, cv_groups(len(y), groups, episodes), self.cv)
 
         def make():
-            return default_tree(self.random_state, min_samples_leaf=self.min_samples_leaf,
-                                max_depth=self.max_depth)
+            return default_tree(
+                self.random_state, min_samples_leaf=self.min_samples_leaf, max_depth=self.max_depth
+            )
 
         base = majority_accuracy(y, folds)
         full = cv_accuracy(X, y, range(X.shape[1]), folds, make)
-        k, prefixes = smallest_prefix(list(order), lambda f: cv_accuracy(X, y, f, folds, make),
-                                      full - base, self.tol, base, self.max_features,
-                                      lookahead)
+        k, prefixes = smallest_prefix(
+            list(order),
+            lambda f: cv_accuracy(X, y, f, folds, make),
+            full - base,
+            self.tol,
+            base,
+            self.max_features,
+            lookahead,
+        )
         mask[np.asarray(order[:k], dtype=np.int64)] = True
-        self.trace_ = {"order": [int(i) for i in order], "scores": [float(s) for s in scores],
-                       "majority_accuracy": base, "full_accuracy": full, "prefixes": prefixes,
-                       "k": int(k)}
+        self.trace_ = {
+            "order": [int(i) for i in order],
+            "scores": [float(s) for s in scores],
+            "majority_accuracy": base,
+            "full_accuracy": full,
+            "prefixes": prefixes,
+            "k": int(k),
+        }
         return mask

@@ -20,8 +20,9 @@ from sklearn.tree import DecisionTreeClassifier
 from afd_bench.validation import is_integer
 
 
-def grouped_folds(y: np.ndarray, groups: np.ndarray,
-                  cv: int) -> list[tuple[np.ndarray, np.ndarray]]:
+def grouped_folds(
+    y: np.ndarray, groups: np.ndarray, cv: int
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """``cv`` train/test splits that keep each group whole (fewer when there are fewer groups)."""
     n_groups = len(np.unique(groups))
     k = max(2, min(int(cv), n_groups))
@@ -46,9 +47,13 @@ def default_tree(random_state: int | None = 0, **params) -> DecisionTreeClassifi
     return DecisionTreeClassifier(criterion="entropy", random_state=random_state, **params)
 
 
-def cv_accuracy(X: np.ndarray, y: np.ndarray, features: Sequence[int],
-                folds: Sequence[tuple[np.ndarray, np.ndarray]],
-                make_model: Callable[[], Any]) -> float:
+def cv_accuracy(
+    X: np.ndarray,
+    y: np.ndarray,
+    features: Sequence[int],
+    folds: Sequence[tuple[np.ndarray, np.ndarray]],
+    make_model: Callable[[], Any],
+) -> float:
     """Pooled test accuracy of ``make_model()`` on columns ``features`` over ``folds``."""
     cols = np.asarray(list(features), dtype=np.int64)
     if cols.size == 0:
@@ -85,9 +90,15 @@ def resolve_lookahead(lookahead: int | str, n_features: int) -> int:
     return int(lookahead)
 
 
-def smallest_prefix(order: Sequence[int], score: Callable[[Sequence[int]], float],
-                    target: float, tol: float, base: float,
-                    max_features: int | None = None, lookahead: int = 2) -> tuple[int, list[dict]]:
+def smallest_prefix(
+    order: Sequence[int],
+    score: Callable[[Sequence[int]], float],
+    target: float,
+    tol: float,
+    base: float,
+    max_features: int | None = None,
+    lookahead: int = 2,
+) -> tuple[int, list[dict]]:
     """The smallest k whose first-k features of ``order`` are within ``tol`` of the best.
 
     ``score(features)`` returns a CV accuracy; gains are measured above ``base`` (the
@@ -107,14 +118,19 @@ def smallest_prefix(order: Sequence[int], score: Callable[[Sequence[int]], float
         k += 1
         acc = score(order[:k])
         gains.append(acc - base)
-        trace.append({"k": k, "added": int(order[k - 1]), "accuracy": acc,
-                      "relative_gain": gains[-1] / target if target > 0 else None})
+        trace.append(
+            {
+                "k": k,
+                "added": int(order[k - 1]),
+                "accuracy": acc,
+                "relative_gain": gains[-1] / target if target > 0 else None,
+            }
+        )
         reference = max(target, max(gains))
         if chosen is not None and not within(gains[chosen - 1], reference, tol):
             chosen = None  # a longer prefix did clearly better: keep scanning
         if chosen is None:
-            chosen = next((i + 1 for i, g in enumerate(gains) if within(g, reference, tol)),
-                          None)
+            chosen = next((i + 1 for i, g in enumerate(gains) if within(g, reference, tol)), None)
         if chosen is not None and k >= chosen + lookahead:
             break
     return (chosen if chosen is not None else len(order)), trace

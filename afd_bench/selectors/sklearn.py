@@ -70,8 +70,12 @@ class SklearnSelector(DemoSelector):
 
     name = "sklearn"
 
-    def __init__(self, *, estimator: str = "sklearn.feature_selection.SelectKBest",
-                 params: dict | None = None):
+    def __init__(
+        self,
+        *,
+        estimator: str = "sklearn.feature_selection.SelectKBest",
+        params: dict | None = None,
+    ):
         self.estimator = estimator
         self.params = params
 
@@ -99,8 +103,9 @@ class SklearnSelector(DemoSelector):
         return mask
 
 
-def fit_wrapped(est: Any, X: np.ndarray, y: np.ndarray,
-                groups: np.ndarray) -> tuple[np.ndarray, Any]:
+def fit_wrapped(
+    est: Any, X: np.ndarray, y: np.ndarray, groups: np.ndarray
+) -> tuple[np.ndarray, Any]:
     """Fit a third-party selector (with ``groups`` if it takes them); return mask and trace."""
     if "groups" in inspect.signature(est.fit).parameters:
         est.fit(X, y, groups=groups)
@@ -112,15 +117,22 @@ def fit_wrapped(est: Any, X: np.ndarray, y: np.ndarray,
         return mask, _mlxtend_trace(est)
     if hasattr(est, "get_support"):
         return np.asarray(est.get_support(), dtype=bool), None
-    raise InputError(f"{type(est).__name__} has neither get_support() nor k_feature_idx_; it "
-                     "is not a feature selector")
+    raise InputError(
+        f"{type(est).__name__} has neither get_support() nor k_feature_idx_; it "
+        "is not a feature selector"
+    )
 
 
 def _mlxtend_trace(est: Any) -> list[dict]:
     out = []
     for size, entry in sorted(getattr(est, "subsets_", {}).items(), reverse=True):
-        out.append({"n_features": int(size), "features": [int(i) for i in entry["feature_idx"]],
-                    "avg_score": float(entry["avg_score"])})
+        out.append(
+            {
+                "n_features": int(size),
+                "features": [int(i) for i in entry["feature_idx"]],
+                "avg_score": float(entry["avg_score"]),
+            }
+        )
     return out
 
 
@@ -129,8 +141,16 @@ class MlxtendSFS(DemoSelector):
 
     name = "mlxtend-sfs"
 
-    def __init__(self, *, cv: int = 10, k_features: Any = "parsimonious", floating: bool = False,
-                 min_samples_leaf: int = 1, random_state: int | None = None, n_jobs: int = 1):
+    def __init__(
+        self,
+        *,
+        cv: int = 10,
+        k_features: Any = "parsimonious",
+        floating: bool = False,
+        min_samples_leaf: int = 1,
+        random_state: int | None = None,
+        n_jobs: int = 1,
+    ):
         self.cv = cv
         self.k_features = k_features
         self.floating = floating
@@ -139,11 +159,20 @@ class MlxtendSFS(DemoSelector):
         self.n_jobs = n_jobs
 
     def _build(self) -> Any:
-        tree = DecisionTreeClassifier(criterion="entropy", random_state=self.random_state,
-                                      min_samples_leaf=self.min_samples_leaf)
-        return SequentialFeatureSelector(clone(tree), k_features=self.k_features, forward=False,
-                                         floating=self.floating, scoring="accuracy",
-                                         cv=GroupKFold(n_splits=self.cv), n_jobs=self.n_jobs)
+        tree = DecisionTreeClassifier(
+            criterion="entropy",
+            random_state=self.random_state,
+            min_samples_leaf=self.min_samples_leaf,
+        )
+        return SequentialFeatureSelector(
+            clone(tree),
+            k_features=self.k_features,
+            forward=False,
+            floating=self.floating,
+            scoring="accuracy",
+            cv=GroupKFold(n_splits=self.cv),
+            n_jobs=self.n_jobs,
+        )
 
     def _select(self, X, y, groups, episodes):
         self.estimator_ = self._build()

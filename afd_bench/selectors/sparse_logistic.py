@@ -65,11 +65,17 @@ class Design:
         self.ZT = self.Z.T.tocsr()
         n = self.Z.shape[0]
         self.y = np.asarray(self.y, dtype=np.int64)
-        if self.y.shape != (n,) or self.y.min(initial=0) < 0 or \
-                self.y.max(initial=0) >= self.n_classes:
+        if (
+            self.y.shape != (n,)
+            or self.y.min(initial=0) < 0
+            or self.y.max(initial=0) >= self.n_classes
+        ):
             raise ValueError(f"y must hold one class code in 0..{self.n_classes - 1} per row")
-        self.w = (np.ones(n) if self.sample_weight is None
-                  else np.asarray(self.sample_weight, dtype=np.float64))
+        self.w = (
+            np.ones(n)
+            if self.sample_weight is None
+            else np.asarray(self.sample_weight, dtype=np.float64)
+        )
         self.total = float(self.w.sum())
         self.mean = (self.ZT @ self.w) / self.total  # weighted column means, for centring
         freq = np.bincount(self.y, weights=self.w, minlength=self.n_classes) / self.total
@@ -128,8 +134,9 @@ class _GramLasso:
         self.factor = cho_factor(M + ridge * np.eye(len(M)))
         self.shape = np.zeros((1, len(M)))
 
-    def solve(self, h: float, W: np.ndarray, G: np.ndarray, lam: float,
-              gap_tol: float) -> np.ndarray:
+    def solve(
+        self, h: float, W: np.ndarray, G: np.ndarray, lam: float, gap_tol: float
+    ) -> np.ndarray:
         A = np.ascontiguousarray(h * self.M)
         Q = h * (self.M @ W) - G
         scale = np.maximum((Q * cho_solve(self.factor, Q)).sum(axis=0) / h, 0.0)
@@ -138,10 +145,18 @@ class _GramLasso:
         with warnings.catch_warnings(), config_context(skip_parameter_validation=True):
             warnings.simplefilter("ignore", ConvergenceWarning)
             for k in range(W.shape[1]):
-                _, coefs, _ = enet_path(self.shape, np.sqrt(scale[k:k + 1]), l1_ratio=1.0,
-                                        alphas=[lam], precompute=A, Xy=QT[k],
-                                        coef_init=W[:, k].copy(), check_input=False,
-                                        max_iter=CD_MAX_ITER, tol=gap_tol)
+                _, coefs, _ = enet_path(
+                    self.shape,
+                    np.sqrt(scale[k : k + 1]),
+                    l1_ratio=1.0,
+                    alphas=[lam],
+                    precompute=A,
+                    Xy=QT[k],
+                    coef_init=W[:, k].copy(),
+                    check_input=False,
+                    max_iter=CD_MAX_ITER,
+                    tol=gap_tol,
+                )
                 out[:, k] = coefs[:, 0]
         return out
 
@@ -211,9 +226,17 @@ def _merge_rows(Zws: sp.csr_matrix, y: np.ndarray, w: np.ndarray):
     return dense[first], y[first], np.bincount(inverse.ravel(), weights=w)
 
 
-def fit_l1_multinomial(data: Design, C: float, coef_init: np.ndarray | None = None,
-                       intercept_init: np.ndarray | None = None, *, tol: float = 1e-2,
-                       max_iter: int = 1000, max_rounds: int = 30, grow: int = 10) -> Solution:
+def fit_l1_multinomial(
+    data: Design,
+    C: float,
+    coef_init: np.ndarray | None = None,
+    intercept_init: np.ndarray | None = None,
+    *,
+    tol: float = 1e-2,
+    max_iter: int = 1000,
+    max_rounds: int = 30,
+    grow: int = 10,
+) -> Solution:
     """Minimise the L1 multinomial objective at ``C``, warm-started from ``coef_init``.
 
     ``tol`` bounds the largest break of the optimality conditions relative to the penalty
@@ -227,8 +250,11 @@ def fit_l1_multinomial(data: Design, C: float, coef_init: np.ndarray | None = No
         raise ValueError(f"tol must be strictly positive, got {tol}")
     d, K = data.Z.shape[1], data.n_classes
     W = np.zeros((d, K)) if coef_init is None else np.array(coef_init, dtype=np.float64)
-    b = (data.null_intercept.copy() if intercept_init is None
-         else np.array(intercept_init, dtype=np.float64))
+    b = (
+        data.null_intercept.copy()
+        if intercept_init is None
+        else np.array(intercept_init, dtype=np.float64)
+    )
     if W.shape != (d, K) or b.shape != (K,):
         raise ValueError(f"coef_init must have shape {(d, K)} and intercept_init {(K,)}")
     with threadpool_limits(limits=1, user_api="blas"):
@@ -248,8 +274,9 @@ def _fit(data, lam, W, b, tol, max_iter, max_rounds, grow) -> Solution:
         active = np.abs(W).max(axis=1) > 0
         worst = _violation(G, W, lam).max(axis=1)
         off = np.flatnonzero(~active & (worst > tol * lam))
-        if off.size == 0 and (rounds > 1 or (worst.max(initial=0.0) <= tol * lam
-                                             and np.abs(gc).max() <= tol * lam)):
+        if off.size == 0 and (
+            rounds > 1 or (worst.max(initial=0.0) <= tol * lam and np.abs(gc).max() <= tol * lam)
+        ):
             break  # the last round solved the working set; nothing outside it is broken
         off = off[np.argsort(-worst[off], kind="stable")][: max(grow, int(active.sum()))]
         ws = np.union1d(np.flatnonzero(active), off)
@@ -261,8 +288,7 @@ def _fit(data, lam, W, b, tol, max_iter, max_rounds, grow) -> Solution:
             rows, y, w = _merge_rows(data.Z[:, ws], data.y, data.w)
         else:
             rows, y, w = data.Z[:, ws].toarray(), data.y, data.w
-        Wws, c, used = _solve_block(rows - mean, y, w, lam, W[ws], b + mean @ W[ws], tol,
-                                    max_iter)
+        Wws, c, used = _solve_block(rows - mean, y, w, lam, W[ws], b + mean @ W[ws], tol, max_iter)
         n_iter += used
         W = np.zeros((d, K))
         W[ws] = Wws

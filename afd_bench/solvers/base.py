@@ -169,8 +169,11 @@ class Solver:
     def get_params(self) -> dict[str, Any]:
         """The constructor's keyword parameters and their current values."""
         sig = inspect.signature(type(self).__init__)
-        return {k: getattr(self, k) for k in sig.parameters
-                if k != "self" and sig.parameters[k].kind == inspect.Parameter.KEYWORD_ONLY}
+        return {
+            k: getattr(self, k)
+            for k in sig.parameters
+            if k != "self" and sig.parameters[k].kind == inspect.Parameter.KEYWORD_ONLY
+        }
 
     def learn(self, task: Task) -> LearnResult:  # pragma: no cover - interface
         raise NotImplementedError

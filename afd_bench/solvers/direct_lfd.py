@@ -95,8 +95,14 @@ class DirectLfD(Solver):
     uses_features = False
     needs_demos = True
 
-    def __init__(self, *, tree: str = "cart", min_samples_leaf: int | None = None,
-                 max_depth: int | None = None, random_state: int | None = None):
+    def __init__(
+        self,
+        *,
+        tree: str = "cart",
+        min_samples_leaf: int | None = None,
+        max_depth: int | None = None,
+        random_state: int | None = None,
+    ):
         self.tree = tree
         self.min_samples_leaf = min_samples_leaf
         self.max_depth = max_depth
@@ -121,11 +127,15 @@ class DirectLfD(Solver):
         names = list(task.feature_names)
         missing = [f for f in demos.feature_names if f not in names]
         if missing:
-            raise AfdBenchError(f"direct-lfd: demonstration feature {missing[0]!r} is not a "
-                                f"feature of the domain")
+            raise AfdBenchError(
+                f"direct-lfd: demonstration feature {missing[0]!r} is not a feature of the domain"
+            )
         columns = np.array([names.index(f) for f in demos.feature_names], dtype=np.int64)
-        seed = (int(task.rng(0).integers(2**31 - 1)) if self.random_state is None
-                else int(self.random_state))
+        seed = (
+            int(task.rng(0).integers(2**31 - 1))
+            if self.random_state is None
+            else int(self.random_state)
+        )
         X, y = demos.X, demos.y
         model = self._model(seed).fit(X, y)
         if hasattr(model, "tree_"):
@@ -138,16 +148,27 @@ class DirectLfD(Solver):
         env = task.domain_factory()
         ev = evaluate(env, policy, task.eval_seeds)
         seconds = time.perf_counter() - start
-        point = CurvePoint(episodes=0, steps=0, metric=ev.metric(env.metric), policy_size=size,
-                           seconds=seconds)
+        point = CurvePoint(
+            episodes=0, steps=0, metric=ev.metric(env.metric), policy_size=size, seconds=seconds
+        )
         if task.progress is not None:
             task.progress({"episodes": 0, "steps": 0, "metric": point.metric, "budget": 0})
         train_acc = float(np.mean(model.predict(X) == y))
-        return LearnResult(policy=policy, curve=[point], episodes=0, steps=0,
-                           policy_size=size, seconds=seconds,
-                           info={"tree": self.tree, "random_state": seed,
-                                 "train_accuracy": train_acc, "fit_seconds": fit_seconds,
-                                 "n_samples": int(len(y))})
+        return LearnResult(
+            policy=policy,
+            curve=[point],
+            episodes=0,
+            steps=0,
+            policy_size=size,
+            seconds=seconds,
+            info={
+                "tree": self.tree,
+                "random_state": seed,
+                "train_accuracy": train_acc,
+                "fit_seconds": fit_seconds,
+                "n_samples": int(len(y)),
+            },
+        )
 
 
 @hookimpl

@@ -41,8 +41,7 @@ class Evaluation:
 
     def sem(self, name: str) -> float:
         """The standard error of ``metric(name)`` over the games (0 with fewer than two)."""
-        games = np.asarray(self.successes if name == "success_rate" else self.returns,
-                           dtype=float)
+        games = np.asarray(self.successes if name == "success_rate" else self.returns, dtype=float)
         if games.size < 2:
             return 0.0
         return float(games.std(ddof=1) / np.sqrt(games.size))
@@ -66,10 +65,13 @@ def evaluate(env: Domain, policy: Policy, seeds: Sequence[int]) -> Evaluation:
     results = [play_episode(env, policy, s) for s in seeds]
     returns = tuple(r for r, _, _ in results)
     success = float(np.mean([s for _, s, _ in results])) if results else None
-    return Evaluation(float(np.mean(returns)) if returns else 0.0,
-                      success if env.metric == "success_rate" else None,
-                      returns, sum(n for _, _, n in results),
-                      tuple(s for _, s, _ in results))
+    return Evaluation(
+        float(np.mean(returns)) if returns else 0.0,
+        success if env.metric == "success_rate" else None,
+        returns,
+        sum(n for _, _, n in results),
+        tuple(s for _, s, _ in results),
+    )
 
 
 class ConvergenceMonitor:
@@ -140,8 +142,13 @@ class ConvergenceMonitor:
         return self.converged
 
 
-def train_loop(task: Task, run_episode: Callable[[int], int], greedy: Callable[[], Policy],
-               policy_size: Callable[[], int], info: dict | None = None) -> LearnResult:
+def train_loop(
+    task: Task,
+    run_episode: Callable[[int], int],
+    greedy: Callable[[], Policy],
+    policy_size: Callable[[], int],
+    info: dict | None = None,
+) -> LearnResult:
     """Run ``run_episode(i)`` (returns its steps) under the shared budget and evaluation.
 
     Evaluates ``greedy()`` every ``task.evaluation.every`` episodes (and at the end), stops at
@@ -158,12 +165,24 @@ def train_loop(task: Task, run_episode: Callable[[int], int], greedy: Callable[[
 
     def record() -> bool:
         ev = evaluate(env, greedy(), task.eval_seeds)
-        point = CurvePoint(episodes, steps, ev.metric(env.metric), policy_size(),
-                           time.perf_counter() - start, ev.sem(env.metric))
+        point = CurvePoint(
+            episodes,
+            steps,
+            ev.metric(env.metric),
+            policy_size(),
+            time.perf_counter() - start,
+            ev.sem(env.metric),
+        )
         held = monitor.add(point)
         if task.progress is not None:
-            task.progress({"episodes": episodes, "steps": steps, "metric": point.metric,
-                           "budget": budget.episodes})
+            task.progress(
+                {
+                    "episodes": episodes,
+                    "steps": steps,
+                    "metric": point.metric,
+                    "budget": budget.episodes,
+                }
+            )
         return held
 
     record()
@@ -180,8 +199,14 @@ def train_loop(task: Task, run_episode: Callable[[int], int], greedy: Callable[[
     monitor.finish()
     conv, top = monitor.converged, monitor.max_reached
     return LearnResult(
-        policy=greedy(), curve=list(monitor.points), episodes=episodes, steps=steps,
+        policy=greedy(),
+        curve=list(monitor.points),
+        episodes=episodes,
+        steps=steps,
         converged_episode=None if conv is None else conv.episodes,
         converged_steps=None if conv is None else conv.steps,
         max_reached_episode=None if top is None else top.episodes,
-        policy_size=policy_size(), seconds=time.perf_counter() - start, info=dict(info or {}))
+        policy_size=policy_size(),
+        seconds=time.perf_counter() - start,
+        info=dict(info or {}),
+    )

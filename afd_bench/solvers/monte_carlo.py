@@ -40,8 +40,7 @@ class MonteCarlo(Solver):
 
     name = "mc"
 
-    def __init__(self, *, exploring_starts: bool = True, epsilon: float = 0.0,
-                 init: float = 0.0):
+    def __init__(self, *, exploring_starts: bool = True, epsilon: float = 0.0, init: float = 0.0):
         self.exploring_starts = exploring_starts
         self.epsilon = epsilon
         self.init = init

@@ -41,8 +41,16 @@ class QLearning(Solver):
 
     name = "q-learning"
 
-    def __init__(self, *, alpha: float = 0.1, epsilon: float = 0.1, epsilon_decay: float = 1.0,
-                 epsilon_min: float = 0.0, init: float = 0.0, exploring_starts: bool = False):
+    def __init__(
+        self,
+        *,
+        alpha: float = 0.1,
+        epsilon: float = 0.1,
+        epsilon_decay: float = 1.0,
+        epsilon_min: float = 0.0,
+        init: float = 0.0,
+        exploring_starts: bool = False,
+    ):
         self.alpha = alpha
         self.epsilon = epsilon
         self.epsilon_decay = epsilon_decay
@@ -75,8 +83,7 @@ class QLearning(Solver):
             return uniforms.pop()
 
         def run_episode(i: int) -> int:
-            eps = max(float(self.epsilon_min),
-                      float(self.epsilon) * float(self.epsilon_decay) ** i)
+            eps = max(float(self.epsilon_min), float(self.epsilon) * float(self.epsilon_decay) ** i)
             obs, _info = env.reset(options=options)
             r = table.row(key(obs))
             steps = 0

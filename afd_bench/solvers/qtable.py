@@ -19,8 +19,13 @@ class QTable:
     be created); ``q`` and ``n`` are ``(rows, n_actions)`` arrays indexed by it.
     """
 
-    def __init__(self, abstraction: Abstraction, n_actions: int, max_entries: int = 2_000_000,
-                 init: float = 0.0):
+    def __init__(
+        self,
+        abstraction: Abstraction,
+        n_actions: int,
+        max_entries: int = 2_000_000,
+        init: float = 0.0,
+    ):
         self.abstraction = abstraction
         self.n_actions = n_actions
         self.max_entries = int(max_entries)
@@ -55,10 +60,10 @@ class QTable:
             # grow by half: amortised O(1) per row, with less slack than doubling
             grow = min(max(len(self.q) * 3 // 2, 1024), self.max_entries)
             extra = grow - len(self.q)
-            self.q = np.concatenate([self.q, np.full((extra, self.n_actions), self.init,
-                                                     dtype=self.q.dtype)])
-            self.n = np.concatenate([self.n, np.zeros((extra, self.n_actions),
-                                                      dtype=self.n.dtype)])
+            self.q = np.concatenate(
+                [self.q, np.full((extra, self.n_actions), self.init, dtype=self.q.dtype)]
+            )
+            self.n = np.concatenate([self.n, np.zeros((extra, self.n_actions), dtype=self.n.dtype)])
         r = self._rows
         self._index[key] = r
         self._rows += 1

@@ -101,9 +101,18 @@ class SarsaLambda(Solver):
 
     name = "sarsa-lambda"
 
-    def __init__(self, *, alpha: float = 0.2, lam: float = 0.8, epsilon: float = 0.01,
-                 epsilon_decay: float = 1.0, epsilon_min: float = 0.0, init: float = 0.0,
-                 traces: str = "replacing", trace_cutoff: float = 1e-4):
+    def __init__(
+        self,
+        *,
+        alpha: float = 0.2,
+        lam: float = 0.8,
+        epsilon: float = 0.01,
+        epsilon_decay: float = 1.0,
+        epsilon_min: float = 0.0,
+        init: float = 0.0,
+        traces: str = "replacing",
+        trace_cutoff: float = 1e-4,
+    ):
         self.alpha = alpha
         self.lam = lam
         self.epsilon = epsilon

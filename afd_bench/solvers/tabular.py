@@ -26,8 +26,7 @@ def make_table(task: Task, init: float = 0.0, env: Domain | None = None) -> QTab
     """
     env = task.domain_factory() if env is None else env
     abstraction = Abstraction(env.cardinalities, task.features)
-    return QTable(abstraction, len(env.action_names), max_entries=task.max_table_entries,
-                  init=init)
+    return QTable(abstraction, len(env.action_names), max_entries=task.max_table_entries, init=init)
 
 
 def start_tabular(task: Task, init: float = 0.0) -> tuple[Domain, QTable, np.random.Generator]:
@@ -43,8 +42,9 @@ def start_tabular(task: Task, init: float = 0.0) -> tuple[Domain, QTable, np.ran
     return env, table, rng
 
 
-def choose(q: np.ndarray | None, n_actions: int, rng: np.random.Generator,
-           epsilon: float = 0.0) -> int:
+def choose(
+    q: np.ndarray | None, n_actions: int, rng: np.random.Generator, epsilon: float = 0.0
+) -> int:
     """Epsilon-greedy over ``q`` with random tie-breaking; uniform when ``q`` is None."""
     if q is None or (epsilon > 0.0 and rng.random() < epsilon):
         return int(rng.integers(n_actions))
@@ -78,6 +78,13 @@ class GreedyTablePolicy(Policy):
 
 def train_table(task: Task, table: QTable, run_episode: Callable[[int], int]) -> LearnResult:
     """Run the shared training loop for a tabular solver: greedy policy and size from ``table``."""
-    return train_loop(task, run_episode, lambda: GreedyTablePolicy(table), lambda: table.size,
-                      info={"table": "dense" if table.abstraction.dense else "hashed",
-                            "abstract_states": table.abstraction.n_states})
+    return train_loop(
+        task,
+        run_episode,
+        lambda: GreedyTablePolicy(table),
+        lambda: table.size,
+        info={
+            "table": "dense" if table.abstraction.dense else "hashed",
+            "abstract_states": table.abstraction.n_states,
+        },
+    )

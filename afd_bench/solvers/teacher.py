@@ -45,15 +45,18 @@ class TeacherSolver(Solver):
 
     def learn(self, task: Task) -> LearnResult:
         if not task.teachers:
-            raise AfdBenchError("the teacher solver needs a demo set recorded from the domain's "
-                                "teachers (a demonstrations file has no playable teacher)")
+            raise AfdBenchError(
+                "the teacher solver needs a demo set recorded from the domain's "
+                "teachers (a demonstrations file has no playable teacher)"
+            )
         env = task.domain_factory()
         per_teacher = {}
         for t in task.teachers:
             ev = evaluate(env, TeacherPolicy((t,), env), task.eval_seeds)
             per_teacher[t.name] = ev.metric(env.metric)
-        return LearnResult(policy=TeacherPolicy(task.teachers, env),
-                           info={"per_teacher": per_teacher})
+        return LearnResult(
+            policy=TeacherPolicy(task.teachers, env), info={"per_teacher": per_teacher}
+        )
 
 
 @hookimpl

@@ -72,13 +72,30 @@ from afd_bench.provenance import looks_like_file
 
 HERE = Path(__file__).resolve().parent
 
-SETTINGS = ("seeds", "demos", "demo_episodes", "keep", "drop_idle", "domain_params", "budget",
-            "evaluation", "timeout", "max_table_entries")
+SETTINGS = (
+    "seeds",
+    "demos",
+    "demo_episodes",
+    "keep",
+    "drop_idle",
+    "domain_params",
+    "budget",
+    "evaluation",
+    "timeout",
+    "max_table_entries",
+)
 TABLES = ("budget", "evaluation", "domain_params", "selector_params", "solver_params")
 SUITE_KEYS = ("name", "description", "defaults", "experiments")
 EXPERIMENT_KEYS = ("title", "description", "domain", "methods", "scale", *SETTINGS)
-METHOD_KEYS = ("label", "selector", "selector_params", "solver", "solver_params", "scale",
-               *SETTINGS)
+METHOD_KEYS = (
+    "label",
+    "selector",
+    "selector_params",
+    "solver",
+    "solver_params",
+    "scale",
+    *SETTINGS,
+)
 BUILTIN_SCALES = ("quick", "full")
 
 
@@ -126,8 +143,9 @@ def load_suite(suite: str | Path) -> Suite:
         return parse_suite(_read(path), str(path), default_name=path.stem, base=path.parent)
     obj = load_plugins().suites.get(str(suite))
     if isinstance(obj, Path) or (isinstance(obj, str) and "\n" not in obj):
-        return parse_suite(_read(Path(obj)), str(obj), default_name=str(suite),
-                           base=Path(obj).parent)
+        return parse_suite(
+            _read(Path(obj)), str(obj), default_name=str(suite), base=Path(obj).parent
+        )
     return parse_suite(str(obj), f"suite {suite!r}", default_name=str(suite))
 
 
@@ -140,8 +158,9 @@ def _read(path: Path) -> str:
         raise SpecError(f"{path}: cannot read the suite: {exc}") from None
 
 
-def parse_suite(text: str, source: str = "<suite>", default_name: str = "suite",
-                base: Path | None = None) -> Suite:
+def parse_suite(
+    text: str, source: str = "<suite>", default_name: str = "suite", base: Path | None = None
+) -> Suite:
     """Parse and validate a suite's TOML text (``source`` names it in error messages).
 
     A relative demonstrations-file path in the suite is made absolute from ``base`` (the
@@ -169,16 +188,21 @@ def parse_suite(text: str, source: str = "<suite>", default_name: str = "suite",
         methods = exp.get("methods")
         if not isinstance(methods, list) or not methods:
             raise SpecError(f"{where}: needs at least one [[experiments.{name}.methods]] entry")
-        exp["methods"] = [_check_method(m, f"{where} method {i + 1}")
-                          for i, m in enumerate(methods)]
+        exp["methods"] = [
+            _check_method(m, f"{where} method {i + 1}") for i, m in enumerate(methods)
+        ]
         labels = [m["label"] for m in exp["methods"]]
         dupes = sorted({lab for lab in labels if labels.count(lab) > 1})
         if dupes:
             raise SpecError(f"{where}: two methods share the label {dupes[0]!r}")
         checked[str(name)] = exp
-    suite = Suite(name=str(data.get("name", default_name)),
-                  description=str(data.get("description", "")), defaults=dict(defaults),
-                  experiments=checked, source=source)
+    suite = Suite(
+        name=str(data.get("name", default_name)),
+        description=str(data.get("description", "")),
+        defaults=dict(defaults),
+        experiments=checked,
+        source=source,
+    )
     if base is not None:
         for table in suite._tables():
             _anchor_demo_paths(table, base)
@@ -194,8 +218,10 @@ def _anchor_demo_paths(table: dict[str, Any], base: Path) -> None:
         demos = [demos]
     elif not (isinstance(demos, list) and all(isinstance(d, str) for d in demos)):
         return  # a malformed value is reported where the grid is expanded
-    anchored = [str(base.resolve() / d) if looks_like_file(d) and not Path(d).is_absolute()
-                else d for d in demos]
+    anchored = [
+        str(base.resolve() / d) if looks_like_file(d) and not Path(d).is_absolute() else d
+        for d in demos
+    ]
     table["demos"] = anchored if isinstance(table["demos"], list) else anchored[0]
 
 
@@ -222,8 +248,10 @@ def check_keys(table: Mapping[str, Any], allowed: Iterable[str], where: str) -> 
     allowed = list(allowed)
     for key in table:
         if key not in allowed:
-            raise SpecError(f"{where}: unknown key {key!r}{did_you_mean(key, allowed)}"
-                            f" Allowed: {', '.join(allowed)}.")
+            raise SpecError(
+                f"{where}: unknown key {key!r}{did_you_mean(key, allowed)}"
+                f" Allowed: {', '.join(allowed)}."
+            )
     for key in TABLES:
         if key in table:
             _table(table[key], f"{where} {key}")
@@ -231,5 +259,4 @@ def check_keys(table: Mapping[str, Any], allowed: Iterable[str], where: str) -> 
 
 def _check_scales(table: Mapping[str, Any], allowed: Iterable[str], where: str) -> None:
     for scale, settings in _table(table.get("scale", {}), f"{where} scale").items():
-        check_keys(_table(settings, f"{where} scale.{scale}"), allowed,
-                    f"{where} scale.{scale}")
+        check_keys(_table(settings, f"{where} scale.{scale}"), allowed, f"{where} scale.{scale}")

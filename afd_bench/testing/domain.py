@@ -46,18 +46,27 @@ def _check_identity(what: str, env: Domain) -> None:
         fail(what, "the class must set a non-empty string `name`")
     spec = env.spec_name()
     if not isinstance(spec, str) or not spec:
-        fail(what, f"spec_name() must return a non-empty string (the name run specs and "
-                   f"files use), got {spec!r}")
+        fail(
+            what,
+            f"spec_name() must return a non-empty string (the name run specs and "
+            f"files use), got {spec!r}",
+        )
     if env.metric not in METRICS:
         fail(what, f"metric must be one of {', '.join(METRICS)}, not {env.metric!r}")
     version = getattr(env, "data_version", None)
     if not isinstance(version, str) or not version.strip():
-        fail(what, f"data_version must be a non-empty string (bump it when the dynamics or "
-                   f"teachers change), got {version!r}")
+        fail(
+            what,
+            f"data_version must be a non-empty string (bump it when the dynamics or "
+            f"teachers change), got {version!r}",
+        )
     episodes = getattr(env, "default_demo_episodes", None)
     if episodes is not None and (not _is_int(episodes) or episodes < 1):
-        fail(what, f"default_demo_episodes must be None or a positive int (episodes per "
-                   f"teacher in a recorded demo set), got {episodes!r}")
+        fail(
+            what,
+            f"default_demo_episodes must be None or a positive int (episodes per "
+            f"teacher in a recorded demo set), got {episodes!r}",
+        )
 
 
 def _check_features(what: str, env: Domain) -> None:
@@ -68,8 +77,11 @@ def _check_features(what: str, env: Domain) -> None:
     if not all(isinstance(n, str) and n for n in names):
         fail(what, f"feature names must be non-empty strings, got {list(names)}")
     if len(names) != len(cards):
-        fail(what, f"feature_names has {len(names)} names but cardinalities has {len(cards)} "
-                   "values; they must match one to one")
+        fail(
+            what,
+            f"feature_names has {len(names)} names but cardinalities has {len(cards)} "
+            "values; they must match one to one",
+        )
     if len(set(names)) != len(names):
         dup = sorted({n for n in names if names.count(n) > 1})
         fail(what, f"feature names must be unique; repeated: {', '.join(dup)}")
@@ -83,8 +95,7 @@ def _check_features(what: str, env: Domain) -> None:
         fail(what, f"key_features {missing} are not feature names")
     labels_of = env.value_labels or {}
     if not isinstance(labels_of, Mapping):
-        fail(what, f"value_labels must map feature names to labels, not "
-                   f"{type(labels_of).__name__}")
+        fail(what, f"value_labels must map feature names to labels, not {type(labels_of).__name__}")
     for feat, labels in labels_of.items():
         if feat not in names:
             fail(what, f"value_labels has an entry for {feat!r}, which is not a feature")
@@ -92,8 +103,11 @@ def _check_features(what: str, env: Domain) -> None:
         if isinstance(labels, str) or not isinstance(labels, Sequence):
             fail(what, f"value_labels[{feat!r}] must be a list of {card} labels, not {labels!r}")
         if len(labels) != card:
-            fail(what, f"value_labels[{feat!r}] has {len(labels)} labels but the feature has "
-                       f"{card} values")
+            fail(
+                what,
+                f"value_labels[{feat!r}] has {len(labels)} labels but the feature has "
+                f"{card} values",
+            )
 
 
 def _check_spaces(what: str, env: Domain) -> None:
@@ -101,25 +115,34 @@ def _check_spaces(what: str, env: Domain) -> None:
     cards = tuple(env.cardinalities)
     space = env.observation_space
     if not isinstance(space, gym.spaces.MultiDiscrete):
-        fail(what, f"observation_space must be MultiDiscrete(cardinalities), not "
-                   f"{type(space).__name__}")
+        fail(
+            what,
+            f"observation_space must be MultiDiscrete(cardinalities), not {type(space).__name__}",
+        )
     if space.nvec.shape != (len(cards),) or not np.array_equal(space.nvec, cards):
-        fail(what, f"observation_space.nvec {space.nvec.tolist()} does not match "
-                   f"cardinalities {list(cards)}")
+        fail(
+            what,
+            f"observation_space.nvec {space.nvec.tolist()} does not match "
+            f"cardinalities {list(cards)}",
+        )
     if np.any(np.asarray(space.start) != 0):
         fail(what, "observation_space must start at 0 for every feature (integer codes)")
     acts = tuple(env.action_names)
     if not isinstance(env.action_space, gym.spaces.Discrete) or env.action_space.start != 0:
         fail(what, f"action_space must be Discrete(len(action_names)), not {env.action_space}")
     if int(env.action_space.n) != len(acts) or not acts:
-        fail(what, f"action_space has {int(env.action_space.n)} actions but action_names has "
-                   f"{len(acts)} names; they must match")
+        fail(
+            what,
+            f"action_space has {int(env.action_space.n)} actions but action_names has "
+            f"{len(acts)} names; they must match",
+        )
     if len(set(acts)) != len(acts):
         fail(what, "action names must be unique")
     idle = env.idle_action
     if idle is not None and (not _is_int(idle) or not 0 <= int(idle) < len(acts)):
-        fail(what, f"idle_action must be None or an action index in 0..{len(acts) - 1}, "
-                   f"got {idle!r}")
+        fail(
+            what, f"idle_action must be None or an action index in 0..{len(acts) - 1}, got {idle!r}"
+        )
 
 
 def _check_settings(what: str, env: Domain) -> None:
@@ -149,8 +172,11 @@ def _check_gymnasium(what: str, env: Domain) -> None:
             check_env(env, skip_render_check=True, skip_close_check=True)
         except Exception as exc:
             fail(what, f"gymnasium's check_env failed: {type(exc).__name__}: {exc}")
-    gym_warnings = [_ANSI.sub("", str(w.message)) for w in caught
-                    if "gymnasium" in (w.filename or "") or "WARN:" in str(w.message)]
+    gym_warnings = [
+        _ANSI.sub("", str(w.message))
+        for w in caught
+        if "gymnasium" in (w.filename or "") or "WARN:" in str(w.message)
+    ]
     if gym_warnings:
         fail(what, "gymnasium's check_env warned: " + " | ".join(gym_warnings))
 
@@ -160,8 +186,11 @@ def _twin(what: str, env: Domain) -> Domain:
     try:
         return type(env)(**env.params())
     except TypeError as exc:
-        fail(what, f"params() must return the constructor's parameters: "
-                   f"{type(env).__name__}(**params()) raised {exc}")
+        fail(
+            what,
+            f"params() must return the constructor's parameters: "
+            f"{type(env).__name__}(**params()) raised {exc}",
+        )
 
 
 # ------------------------------------------------------------------------------------------
@@ -172,18 +201,25 @@ def _valid_obs(what: str, env: Domain, obs: Any, where: str) -> np.ndarray:
     if not np.issubdtype(arr.dtype, np.integer):
         fail(what, f"{where} returned an observation of dtype {arr.dtype}, not integers")
     if arr.shape != (len(env.cardinalities),):
-        fail(what, f"{where} returned an observation of shape {arr.shape}; expected "
-                   f"({len(env.cardinalities)},), one value per feature")
+        fail(
+            what,
+            f"{where} returned an observation of shape {arr.shape}; expected "
+            f"({len(env.cardinalities)},), one value per feature",
+        )
     bad = np.flatnonzero((arr < 0) | (arr >= np.asarray(env.cardinalities)))
     if bad.size:
         j = int(bad[0])
-        fail(what, f"{where} returned {env.feature_names[j]}={int(arr[j])}, outside its range "
-                   f"0..{env.cardinalities[j] - 1}")
+        fail(
+            what,
+            f"{where} returned {env.feature_names[j]}={int(arr[j])}, outside its range "
+            f"0..{env.cardinalities[j] - 1}",
+        )
     return arr
 
 
-def _play(what: str, env: Domain, seed: int, policy: Any,
-          options: dict[str, Any] | None = None) -> list[tuple]:
+def _play(
+    what: str, env: Domain, seed: int, policy: Any, options: dict[str, Any] | None = None
+) -> list[tuple]:
     """One episode from ``reset(seed=seed)``, capped at ``max_steps + 1`` steps.
 
     ``policy`` is a callable ``obs -> action`` or a ``Teacher`` (started after the reset, as
@@ -195,15 +231,23 @@ def _play(what: str, env: Domain, seed: int, policy: Any,
     if isinstance(policy, Teacher):
         who = f"teacher {policy.name!r}"
         policy = policy.start(env, np.random.default_rng([seed, 29])).act
-    traj: list[tuple] = [(_valid_obs(what, env, obs, f"reset(seed={seed})").tolist(), None,
-                          False, False, None)]
+    traj: list[tuple] = [
+        (_valid_obs(what, env, obs, f"reset(seed={seed})").tolist(), None, False, False, None)
+    ]
     for _ in range(env.max_steps + 1):
         a = policy(obs)
         if not isinstance(a, int | np.integer) or not 0 <= int(a) < n_actions:
             fail(what, f"{who} played {a!r}, not an action in 0..{n_actions - 1}")
         obs, r, term, trunc, info = env.step(int(a))
-        traj.append((_valid_obs(what, env, obs, f"a step after reset(seed={seed})").tolist(),
-                     float(r), bool(term), bool(trunc), info.get("success")))
+        traj.append(
+            (
+                _valid_obs(what, env, obs, f"a step after reset(seed={seed})").tolist(),
+                float(r),
+                bool(term),
+                bool(trunc),
+                info.get("success"),
+            )
+        )
         if term or trunc:
             break
     return traj
@@ -223,12 +267,18 @@ def _check_episode_end(what: str, env: Domain, traj: list[tuple], where: str) ->
     if steps > env.max_steps:
         fail(what, f"{where}: the episode ran {steps} steps, past max_steps={env.max_steps}")
     if steps == env.max_steps and not trunc:
-        fail(what, f"{where}: the episode reached max_steps={env.max_steps} and ended with "
-                   "terminated=True, truncated=False; a time-limit cut must be reported as "
-                   "truncated (it is not a terminal state)")
+        fail(
+            what,
+            f"{where}: the episode reached max_steps={env.max_steps} and ended with "
+            "terminated=True, truncated=False; a time-limit cut must be reported as "
+            "truncated (it is not a terminal state)",
+        )
     if env.metric == "success_rate" and not isinstance(success, bool | np.bool_):
-        fail(what, f"{where}: metric is success_rate but the final info['success'] is "
-                   f"{success!r}, not a bool")
+        fail(
+            what,
+            f"{where}: metric is success_rate but the final info['success'] is "
+            f"{success!r}, not a bool",
+        )
     return steps == env.max_steps
 
 
@@ -241,11 +291,16 @@ def _check_replays(what: str, env: Domain, twin: Domain, seeds: Sequence[int]) -
         for name, other_env in (("the same instance", env), ("a fresh instance", twin)):
             other = _play(what, other_env, s, _random_actions(n_actions, s))
             if other != first:
-                i = next((k for k, (a, b) in enumerate(zip(first, other, strict=False))
-                          if a != b), min(len(first), len(other)))
-                fail(what, f"reset(seed={s}) and the same actions gave a different trajectory "
-                           f"on {name} (first difference at step {i}); all randomness must "
-                           "come from self.np_random")
+                i = next(
+                    (k for k, (a, b) in enumerate(zip(first, other, strict=False)) if a != b),
+                    min(len(first), len(other)),
+                )
+                fail(
+                    what,
+                    f"reset(seed={s}) and the same actions gave a different trajectory "
+                    f"on {name} (first difference at step {i}); all randomness must "
+                    "come from self.np_random",
+                )
         ends.append(_check_episode_end(what, env, first, f"random play from seed {s}"))
     seed0 = int(seeds[0]) if len(seeds) else 0
     for a in range(min(n_actions, 8)):  # constant play often runs into the time limit
@@ -260,18 +315,22 @@ def _check_exploring_starts(what: str, env: Domain) -> None:
         traj = _play(what, env, 1000 + s, lambda obs: 0, {"exploring_start": True})
         starts.add(tuple(traj[0][0]))
     if len(starts) < 2 and int(np.prod(env.cardinalities, dtype=float)) > 1:
-        fail(what, "reset(options={'exploring_start': True}) gave the same state for 20 "
-                   f"seeds ({next(iter(starts))}); exploring starts must begin from random "
-                   "states")
+        fail(
+            what,
+            "reset(options={'exploring_start': True}) gave the same state for 20 "
+            f"seeds ({next(iter(starts))}); exploring starts must begin from random "
+            "states",
+        )
     n_actions = len(env.action_names)
-    replay = [_play(what, env, 7, _random_actions(n_actions, 7), {"exploring_start": True})
-              for _ in range(2)]
+    replay = [
+        _play(what, env, 7, _random_actions(n_actions, 7), {"exploring_start": True})
+        for _ in range(2)
+    ]
     if replay[0] != replay[1]:
         fail(what, "exploring-start resets with the same seed gave different trajectories")
 
 
-def _check_teachers(what: str, env: Domain, seeds: Sequence[int]
-                    ) -> tuple[list[str], list[bool]]:
+def _check_teachers(what: str, env: Domain, seeds: Sequence[int]) -> tuple[list[str], list[bool]]:
     """Teachers: unique names, valid actions, proper endings, never above ``max_return``."""
     teachers = list(env.teachers())
     found = [getattr(t, "name", None) for t in teachers]
@@ -287,8 +346,7 @@ def _check_teachers(what: str, env: Domain, seeds: Sequence[int]
             total = sum(r for _, r, *_ in traj[1:])
             ends.append(_check_episode_end(what, env, traj, f"teacher {t.name!r}, seed {s}"))
             if env.max_return is not None and total > float(env.max_return) + 1e-9:
-                fail(what, f"teacher {t.name!r} scored {total}, above "
-                           f"max_return={env.max_return}")
+                fail(what, f"teacher {t.name!r} scored {total}, above max_return={env.max_return}")
     return names, ends
 
 
@@ -327,5 +385,9 @@ def check_domain(domain: Any, seeds: Sequence[int] = (0, 1, 2)) -> dict[str, Any
     names, teacher_ends = _check_teachers(what, env, seeds)
     n_actions = len(env.action_names)
     played = 3 * len(seeds) + min(n_actions, 8) + 22 + len(names) * len(seeds)
-    return {"domain": env.name, "episodes": played,
-            "truncation_checked": any(ends + teacher_ends), "teachers": names}
+    return {
+        "domain": env.name,
+        "episodes": played,
+        "truncation_checked": any(ends + teacher_ends),
+        "teachers": names,
+    }

@@ -87,32 +87,48 @@ class CorridorMDP(Domain):
         return self._obs(), (10.0 if terminated else -1.0), terminated, truncated, info
 
     def teachers(self) -> list[Teacher]:
-        return [CorridorTeacher("walker", skill="optimal", style="always right"),
-                CorridorTeacher("wanderer", skill="sloppy", style="steps back 30% of the time",
-                                params={"p_left": 0.3})]
+        return [
+            CorridorTeacher("walker", skill="optimal", style="always right"),
+            CorridorTeacher(
+                "wanderer",
+                skill="sloppy",
+                style="steps back 30% of the time",
+                params={"p_left": 0.3},
+            ),
+        ]
 
 
-def corridor_task(episodes: int = 1000, seed: int = 0, features: tuple[int, ...] | None = (0,),
-                  progress: Any = None) -> Task:
+def corridor_task(
+    episodes: int = 1000,
+    seed: int = 0,
+    features: tuple[int, ...] | None = (0,),
+    progress: Any = None,
+) -> Task:
     """A ``Task`` on ``CorridorMDP`` with demonstrations from its teachers."""
     env = CorridorMDP()
     teachers = tuple(env.teachers())
     demos = record_demos(CorridorMDP, teachers, 10, np.random.SeedSequence([seed, 1]))
-    names = env.feature_names if features is None else tuple(env.feature_names[i]
-                                                             for i in features)
-    return Task(domain_factory=CorridorMDP, features=features, feature_names=tuple(names),
-                demos=demos, budget=Budget(episodes=episodes),
-                evaluation=EvalSettings(every=10, episodes=4, hold=3, window=5,
-                                        final_episodes=10),
-                seed=np.random.SeedSequence([seed, 2]), eval_seeds=(11, 12, 13, 14),
-                teachers=teachers, progress=progress)
+    names = env.feature_names if features is None else tuple(env.feature_names[i] for i in features)
+    return Task(
+        domain_factory=CorridorMDP,
+        features=features,
+        feature_names=tuple(names),
+        demos=demos,
+        budget=Budget(episodes=episodes),
+        evaluation=EvalSettings(every=10, episodes=4, hold=3, window=5, final_episodes=10),
+        seed=np.random.SeedSequence([seed, 2]),
+        eval_seeds=(11, 12, 13, 14),
+        teachers=teachers,
+        progress=progress,
+    )
 
 
 # ------------------------------------------------------------------------------------------
 # demonstrations for selectors
 # ------------------------------------------------------------------------------------------
-def synthetic_selection_data(n_samples: int = 600, noise: float = 0.05, random_state: int = 0
-                             ) -> dict[str, Any]:
+def synthetic_selection_data(
+    n_samples: int = 600, noise: float = 0.05, random_state: int = 0
+) -> dict[str, Any]:
     """Discrete demonstrations whose action depends on exactly two features.
 
     Six integer-coded features with cardinalities (4, 6, 3, 6, 2, 5); the teacher compares
@@ -134,6 +150,11 @@ def synthetic_selection_data(n_samples: int = 600, noise: float = 0.05, random_s
     y[slips] = rng.integers(3, size=int(slips.sum()))
     episodes = np.arange(n_samples) // 20
     groups = np.array([f"t{e % 3}" for e in episodes])
-    return {"X": X, "y": y, "groups": groups, "episodes": episodes,
-            "feature_names": ["lamp", "paddle", "wind", "ball", "flag", "clock"],
-            "relevant": (1, 3)}
+    return {
+        "X": X,
+        "y": y,
+        "groups": groups,
+        "episodes": episodes,
+        "feature_names": ["lamp", "paddle", "wind", "ball", "flag", "clock"],
+        "relevant": (1, 3),
+    }

@@ -44,8 +44,11 @@ def _check_kind(what: str, est: Any) -> None:
     from sklearn.feature_selection import SelectorMixin
 
     if not isinstance(est, SelectorMixin) or not isinstance(est, BaseEstimator):
-        fail(what, "a selector must subclass sklearn's SelectorMixin and BaseEstimator "
-                   "(afd_bench.selectors.DemoSelector does both)")
+        fail(
+            what,
+            "a selector must subclass sklearn's SelectorMixin and BaseEstimator "
+            "(afd_bench.selectors.DemoSelector does both)",
+        )
 
 
 def _check_params(what: str, est: Any) -> None:
@@ -54,26 +57,39 @@ def _check_params(what: str, est: Any) -> None:
     try:
         params = est.get_params(deep=False)
     except Exception as exc:
-        fail(what, f"get_params() raised {type(exc).__name__}: {exc}; the constructor must "
-                   "store each parameter unchanged as an attribute of the same name")
+        fail(
+            what,
+            f"get_params() raised {type(exc).__name__}: {exc}; the constructor must "
+            "store each parameter unchanged as an attribute of the same name",
+        )
     try:
         twin = cls(**params)
     except Exception as exc:
-        fail(what, f"get_params() must return the constructor's parameters: "
-                   f"{cls.__name__}(**get_params()) raised {type(exc).__name__}: {exc}")
+        fail(
+            what,
+            f"get_params() must return the constructor's parameters: "
+            f"{cls.__name__}(**get_params()) raised {type(exc).__name__}: {exc}",
+        )
     back = twin.get_params(deep=False)
-    changed = sorted(k for k in {*params, *back}
-                     if k not in params or k not in back or back[k] is not params[k])
+    changed = sorted(
+        k for k in {*params, *back} if k not in params or k not in back or back[k] is not params[k]
+    )
     if changed:
-        fail(what, f"{cls.__name__}(**get_params()).get_params() differs in {changed}; the "
-                   "constructor must store each parameter unchanged under its own name")
+        fail(
+            what,
+            f"{cls.__name__}(**get_params()).get_params() differs in {changed}; the "
+            "constructor must store each parameter unchanged under its own name",
+        )
     if twin.set_params(**params) is not twin:
         fail(what, "set_params(...) must return self")
     after = twin.get_params(deep=False)
     changed = sorted(k for k in params if k not in after or after[k] is not params[k])
     if changed:
-        fail(what, f"set_params(**get_params()) changed the parameters {changed}; set_params "
-                   "must store each value unchanged")
+        fail(
+            what,
+            f"set_params(**get_params()) changed the parameters {changed}; set_params "
+            "must store each value unchanged",
+        )
 
 
 def _fit(what: str, est: Any, X: Any, data: dict[str, Any]) -> Any:
@@ -93,8 +109,11 @@ def _fit(what: str, est: Any, X: Any, data: dict[str, Any]) -> Any:
 def _support(what: str, fitted: Any, n_features: int) -> np.ndarray:
     support = np.asarray(fitted.get_support())
     if support.dtype != bool or support.shape != (n_features,):
-        fail(what, f"get_support() must be a boolean mask of {n_features} features, got "
-                   f"dtype {support.dtype} shape {support.shape}")
+        fail(
+            what,
+            f"get_support() must be a boolean mask of {n_features} features, got "
+            f"dtype {support.dtype} shape {support.shape}",
+        )
     return support
 
 
@@ -119,16 +138,24 @@ def _check_repeatable(what: str, est: Any, data: dict[str, Any], support: np.nda
     X = data["X"]
     again = _support(what, _fit(what, clone(est), X, data), X.shape[1])
     if not np.array_equal(support, again):
-        fail(what, "fitting twice on the same data selected different features; seed any "
-                   "randomness from a random_state parameter")
+        fail(
+            what,
+            "fitting twice on the same data selected different features; seed any "
+            "randomness from a random_state parameter",
+        )
     if "random_state" not in est.get_params(deep=False):
         return
     rs = OTHER_RANDOM_STATE
-    picks = [_support(what, _fit(what, clone(est).set_params(random_state=rs), X, data),
-                      X.shape[1]) for _ in range(2)]
+    picks = [
+        _support(what, _fit(what, clone(est).set_params(random_state=rs), X, data), X.shape[1])
+        for _ in range(2)
+    ]
     if not np.array_equal(picks[0], picks[1]):
-        fail(what, f"fitting twice on the same data with random_state={rs} selected "
-                   "different features; draw all randomness from random_state")
+        fail(
+            what,
+            f"fitting twice on the same data with random_state={rs} selected "
+            "different features; draw all randomness from random_state",
+        )
 
 
 def _check_sklearn(what: str, est: Any, expected_failed_checks: dict[str, str] | None) -> None:
@@ -137,16 +164,21 @@ def _check_sklearn(what: str, est: Any, expected_failed_checks: dict[str, str] |
     from sklearn.base import clone
     from sklearn.utils.estimator_checks import check_estimator
 
-    results = check_estimator(clone(est), expected_failed_checks=expected_failed_checks,
-                              on_skip=None, on_fail=None)
+    results = check_estimator(
+        clone(est), expected_failed_checks=expected_failed_checks, on_skip=None, on_fail=None
+    )
     failed = [r for r in results if r["status"] == "failed"]
     if failed:
-        lines = [f"{r['check_name']}: {type(r['exception']).__name__}: "
-                 f"{str(r['exception']).strip().splitlines()[0] if str(r['exception']) else ''}"
-                 for r in failed]
-        fail(what, f"{len(failed)} scikit-learn estimator check(s) failed (list a check in "
-                   "expected_failed_checks with its reason if it cannot apply): "
-                   + "; ".join(lines))
+        lines = [
+            f"{r['check_name']}: {type(r['exception']).__name__}: "
+            f"{str(r['exception']).strip().splitlines()[0] if str(r['exception']) else ''}"
+            for r in failed
+        ]
+        fail(
+            what,
+            f"{len(failed)} scikit-learn estimator check(s) failed (list a check in "
+            "expected_failed_checks with its reason if it cannot apply): " + "; ".join(lines),
+        )
 
 
 def _check_feature_names(what: str, est: Any, data: dict[str, Any]) -> None:
@@ -156,14 +188,16 @@ def _check_feature_names(what: str, est: Any, data: dict[str, Any]) -> None:
     frame = pd.DataFrame(data["X"], columns=data["feature_names"])
     named = _fit(what, clone(est), frame, data)
     out = list(named.get_feature_names_out())
-    expected = [n for n, keep in zip(data["feature_names"], named.get_support(), strict=True)
-                if keep]
+    expected = [
+        n for n, keep in zip(data["feature_names"], named.get_support(), strict=True) if keep
+    ]
     if out != expected:
         fail(what, f"get_feature_names_out() gave {out}, expected {expected}")
 
 
-def check_selector(selector: Any, expected_failed_checks: dict[str, str] | None = None,
-                   **params: Any) -> Any:
+def check_selector(
+    selector: Any, expected_failed_checks: dict[str, str] | None = None, **params: Any
+) -> Any:
     """Check a selector class (or instance) against the contract and return it fitted.
 
     Checks that the selector is a scikit-learn ``SelectorMixin`` + ``BaseEstimator`` with a
@@ -200,6 +234,9 @@ def check_selector(selector: Any, expected_failed_checks: dict[str, str] | None 
     missed = [data["feature_names"][i] for i in data["relevant"] if not support[i]]
     if missed:
         chosen = [n for n, k in zip(data["feature_names"], support, strict=True) if k]
-        fail(what, f"missed the relevant feature(s) {missed} of synthetic demonstrations "
-                   f"whose actions depend only on paddle and ball (selected {chosen})")
+        fail(
+            what,
+            f"missed the relevant feature(s) {missed} of synthetic demonstrations "
+            f"whose actions depend only on paddle and ball (selected {chosen})",
+        )
     return fitted

@@ -26,32 +26,43 @@ def _declared(what: str, cls: type) -> dict[str, inspect.Parameter]:
     params = list(inspect.signature(cls).parameters.values())  # the constructor's, no self
     loose = [p for p in params if p.kind is not inspect.Parameter.KEYWORD_ONLY]
     if loose:
-        shown = ", ".join(("*" if p.kind is p.VAR_POSITIONAL else
-                           "**" if p.kind is p.VAR_KEYWORD else "") + p.name for p in loose)
-        fail(what, f"constructor parameters must be keyword-only (declared after `*`), so "
-                   f"that get_params() reports them; not keyword-only: {shown}")
+        shown = ", ".join(
+            ("*" if p.kind is p.VAR_POSITIONAL else "**" if p.kind is p.VAR_KEYWORD else "")
+            + p.name
+            for p in loose
+        )
+        fail(
+            what,
+            f"constructor parameters must be keyword-only (declared after `*`), so "
+            f"that get_params() reports them; not keyword-only: {shown}",
+        )
     return {p.name: p for p in params}
 
 
-def _check_stored(what: str, solver: Any, declared: dict[str, Any], expected: dict[str, Any],
-                  how: str) -> None:
+def _check_stored(
+    what: str, solver: Any, declared: dict[str, Any], expected: dict[str, Any], how: str
+) -> None:
     """Each parameter is the attribute of its name and ``get_params()`` reports the same."""
     missing = [k for k in declared if not hasattr(solver, k)]
     if missing:
-        fail(what, f"{how}: parameter(s) {missing} are not stored as attributes of the same "
-                   "name")
+        fail(what, f"{how}: parameter(s) {missing} are not stored as attributes of the same name")
     got = {k: getattr(solver, k) for k in declared}
     changed = [k for k in expected if not same(got[k], expected[k])]
     if changed:
         detail = ", ".join(f"{k}={got[k]!r} (given {expected[k]!r})" for k in changed)
-        fail(what, f"{how}: the constructor must store each parameter unchanged under its "
-                   f"own name; got {detail}")
+        fail(
+            what,
+            f"{how}: the constructor must store each parameter unchanged under its "
+            f"own name; got {detail}",
+        )
     get_params = getattr(solver, "get_params", None)
     if get_params is not None:
         reported = get_params()
         if set(reported) != set(got) or not all(same(reported[k], got[k]) for k in got):
-            fail(what, f"{how}: get_params() gave {reported!r}; expected the keyword "
-                       f"parameters {got!r}")
+            fail(
+                what,
+                f"{how}: get_params() gave {reported!r}; expected the keyword parameters {got!r}",
+            )
 
 
 def _check_parameters(what: str, solver: Any, params: dict[str, Any]) -> None:
@@ -63,33 +74,46 @@ def _check_parameters(what: str, solver: Any, params: dict[str, Any]) -> None:
         return
     defaults = {k: p.default for k, p in declared.items() if p.default is not p.empty}
     if len(defaults) == len(declared):
-        _check_stored(what, solver(), declared, defaults,
-                      f"{cls.__name__}() (built with its defaults)")
+        _check_stored(
+            what, solver(), declared, defaults, f"{cls.__name__}() (built with its defaults)"
+        )
     if params:
-        _check_stored(what, solver(**params), declared, {**defaults, **params},
-                      f"{cls.__name__}(**params)")
+        _check_stored(
+            what, solver(**params), declared, {**defaults, **params}, f"{cls.__name__}(**params)"
+        )
 
 
 def _check_curve(what: str, result: LearnResult, reports: list[Any], episodes: int) -> None:
     """A non-empty, ordered curve from ``train_loop``, consistent with the result."""
     curve = list(result.curve)
     if not curve or not reports:
-        fail(what, "the result has no learning curve; report it through "
-                   "afd_bench.evaluation.train_loop")
+        fail(
+            what,
+            "the result has no learning curve; report it through afd_bench.evaluation.train_loop",
+        )
     if not all(isinstance(p, CurvePoint) for p in curve):
         fail(what, "curve points must be afd_bench.solvers.CurvePoint")
     for i, (a, b) in enumerate(zip(curve, curve[1:], strict=False)):
         if b.episodes < a.episodes or b.steps < a.steps:
-            fail(what, f"curve points must be in order of episodes and steps (never "
-                       f"decreasing): point {i + 1} is at episode {b.episodes}, step {b.steps} "
-                       f"after episode {a.episodes}, step {a.steps}")
+            fail(
+                what,
+                f"curve points must be in order of episodes and steps (never "
+                f"decreasing): point {i + 1} is at episode {b.episodes}, step {b.steps} "
+                f"after episode {a.episodes}, step {a.steps}",
+            )
     if curve[-1].episodes != result.episodes or result.episodes > episodes:
-        fail(what, f"the curve ends at episode {curve[-1].episodes} but the result says "
-                   f"{result.episodes} episodes (budget {episodes})")
+        fail(
+            what,
+            f"the curve ends at episode {curve[-1].episodes} but the result says "
+            f"{result.episodes} episodes (budget {episodes})",
+        )
     counts = [p.episodes for p in curve]
     if result.converged_episode is not None and result.converged_episode not in counts:
-        fail(what, f"converged_episode {result.converged_episode!r} is not the episode count "
-                   f"of a curve point (None, or one of {sorted(set(counts))})")
+        fail(
+            what,
+            f"converged_episode {result.converged_episode!r} is not the episode count "
+            f"of a curve point (None, or one of {sorted(set(counts))})",
+        )
 
 
 def _greedy_actions(policy: Policy) -> list[int]:
@@ -106,16 +130,22 @@ def _check_learned(what: str, result: LearnResult) -> None:
         fail(what, "the result needs a Policy and a non-negative policy_size")
     ev = evaluate(CorridorMDP(), result.policy, range(100, 110))
     if abs(ev.mean_return - CorridorMDP.max_return) > 1e-9:
-        fail(what, f"did not learn the corridor: the greedy policy returns {ev.mean_return} "
-                   f"after {result.episodes} episodes; the optimum is {CorridorMDP.max_return}")
+        fail(
+            what,
+            f"did not learn the corridor: the greedy policy returns {ev.mean_return} "
+            f"after {result.episodes} episodes; the optimum is {CorridorMDP.max_return}",
+        )
 
 
 def _check_replay(what: str, result: LearnResult, replay: LearnResult) -> None:
     key = [(p.episodes, p.steps, p.metric, p.policy_size) for p in result.curve]
     key2 = [(p.episodes, p.steps, p.metric, p.policy_size) for p in replay.curve]
     if key != key2 or _greedy_actions(result.policy) != _greedy_actions(replay.policy):
-        fail(what, "learning twice from the same task seed gave different results; draw all "
-                   "randomness from task.rng(...)")
+        fail(
+            what,
+            "learning twice from the same task seed gave different results; draw all "
+            "randomness from task.rng(...)",
+        )
 
 
 def check_solver(solver: Any, episodes: int = 1000, **params: Any) -> LearnResult:
@@ -139,6 +169,7 @@ def check_solver(solver: Any, episodes: int = 1000, **params: Any) -> LearnResul
     Raises:
         ContractViolation: naming the solver and the broken rule.
     """
+
     def build() -> Any:
         return solver(**params) if isinstance(solver, type) else solver
 

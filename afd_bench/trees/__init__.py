@@ -11,5 +11,13 @@ from afd_bench.trees.c45_grow import split_scores
 from afd_bench.trees.c45_prune import add_errors
 from afd_bench.trees.entropy import Folds, FoldTrees, TreeData, plain_candidates, remote_round
 
-__all__ = ["C45Classifier", "split_scores", "add_errors", "Folds", "FoldTrees", "TreeData",
-           "plain_candidates", "remote_round"]
+__all__ = [
+    "C45Classifier",
+    "split_scores",
+    "add_errors",
+    "Folds",
+    "FoldTrees",
+    "TreeData",
+    "plain_candidates",
+    "remote_round",
+]

@@ -92,9 +92,14 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
             number of training cases and ``class_[i]`` the index of the class it predicts.
     """
 
-    def __init__(self, confidence: float | None = 0.25, min_samples_leaf: int = 2,
-                 max_depth: int | None = None, subtree_raising: bool = True,
-                 variant: str = "j48"):
+    def __init__(
+        self,
+        confidence: float | None = 0.25,
+        min_samples_leaf: int = 2,
+        max_depth: int | None = None,
+        subtree_raising: bool = True,
+        variant: str = "j48",
+    ):
         self.confidence = confidence
         self.min_samples_leaf = min_samples_leaf
         self.max_depth = max_depth
@@ -110,12 +115,10 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
         if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
             raise ValueError(f"min_samples_leaf must be an integer >= 1, got {m!r}")
         d = self.max_depth
-        if d is not None and (isinstance(d, bool) or not isinstance(d, int | np.integer)
-                              or d < 0):
+        if d is not None and (isinstance(d, bool) or not isinstance(d, int | np.integer) or d < 0):
             raise ValueError(f"max_depth must be None or an integer >= 0, got {d!r}")
         if self.variant not in VARIANTS:
-            raise ValueError(f"variant must be one of {', '.join(VARIANTS)}, got "
-                             f"{self.variant!r}")
+            raise ValueError(f"variant must be one of {', '.join(VARIANTS)}, got {self.variant!r}")
 
     def fit(self, X: Any, y: Any) -> C45Classifier:
         """Grow (and prune) the tree on nominal codes ``X`` and labels ``y``."""
@@ -126,13 +129,26 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
         codes = self._encode_fit(X)
         y_codes = y_codes.astype(np.intp)
         n_classes = len(self.classes_)
-        grower = Grower(codes, y_codes, n_classes, self.n_values_, int(self.min_samples_leaf),
-                        self.max_depth, self.variant)
+        grower = Grower(
+            codes,
+            y_codes,
+            n_classes,
+            self.n_values_,
+            int(self.min_samples_leaf),
+            self.max_depth,
+            self.variant,
+        )
         idx = np.arange(len(y_codes), dtype=np.intp)
         root = grower.grow(idx, 0)
         if self.confidence is not None:
-            pruner = Pruner(codes, y_codes, n_classes, self.variant, float(self.confidence),
-                            bool(self.subtree_raising))
+            pruner = Pruner(
+                codes,
+                y_codes,
+                n_classes,
+                self.variant,
+                float(self.confidence),
+                bool(self.subtree_raising),
+            )
             pruner.prune(root, idx)
         self._flatten(root)
         return self
@@ -192,10 +208,17 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
         n_branches = np.where(self.feature_ >= 0, self.n_values_[np.maximum(self.feature_, 0)], 0)
         self.n_branches_ = n_branches.astype(np.intp)
         # plain lists for predict_one, and value -> code maps for non-direct features
-        self._walk = (self.feature_.tolist(), self.first_child_.tolist(), self.children_.tolist(),
-                      self.n_branches_.tolist(), self.classes_[self.class_].tolist())
-        self._maps = [None if c is None else {v: k for k, v in enumerate(c.tolist())}
-                      for c in self.categories_]
+        self._walk = (
+            self.feature_.tolist(),
+            self.first_child_.tolist(),
+            self.children_.tolist(),
+            self.n_branches_.tolist(),
+            self.classes_[self.class_].tolist(),
+        )
+        self._maps = [
+            None if c is None else {v: k for k, v in enumerate(c.tolist())}
+            for c in self.categories_
+        ]
 
     # -- prediction --------------------------------------------------------------------------
     def apply(self, X: Any) -> np.ndarray:
@@ -257,7 +280,7 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
         for i in range(len(self.feature_)):
             if self.feature_[i] >= 0:
                 start = self.first_child_[i]
-                depth[self.children_[start:start + self.n_branches_[i]]] = depth[i] + 1
+                depth[self.children_[start : start + self.n_branches_[i]]] = depth[i] + 1
         return int(depth.max())
 
     def get_n_leaves(self) -> int:
@@ -273,8 +296,11 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
     def export_text(self, feature_names: Any = None) -> str:
         """The tree as indented text, one line per branch (C4.5's layout)."""
         check_is_fitted(self, "feature_")
-        names = (list(feature_names) if feature_names is not None
-                 else [f"x{j}" for j in range(self.n_features_in_)])
+        names = (
+            list(feature_names)
+            if feature_names is not None
+            else [f"x{j}" for j in range(self.n_features_in_)]
+        )
         lines: list[str] = []
 
         def value_name(f: int, v: int) -> str:

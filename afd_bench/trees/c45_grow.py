@@ -19,8 +19,7 @@ def _xlog2x(a: np.ndarray | float) -> Any:
     return a * np.log2(np.maximum(a, 1))
 
 
-def split_scores(X: np.ndarray, y: np.ndarray, min_samples_leaf: int = 2
-                 ) -> dict[str, np.ndarray]:
+def split_scores(X: np.ndarray, y: np.ndarray, min_samples_leaf: int = 2) -> dict[str, np.ndarray]:
     """Information gain, split information and gain ratio (bits) of every feature of a node.
 
     ``X`` holds non-negative integer codes, ``y`` class codes ``0..C-1``.  ``valid`` marks the
@@ -35,12 +34,18 @@ def split_scores(X: np.ndarray, y: np.ndarray, min_samples_leaf: int = 2
     size = int(n_values.sum())
     z = (X + starts) + (y * size)[:, None]
     counts = np.bincount(z.ravel(), minlength=size * n_classes).reshape(n_classes, size)
-    return _scores(counts, starts, np.bincount(y, minlength=n_classes).astype(np.float64),
-                   min_samples_leaf, _xlog2x(np.arange(len(y) + 1, dtype=np.float64)))
+    return _scores(
+        counts,
+        starts,
+        np.bincount(y, minlength=n_classes).astype(np.float64),
+        min_samples_leaf,
+        _xlog2x(np.arange(len(y) + 1, dtype=np.float64)),
+    )
 
 
-def _scores(counts: np.ndarray, starts: np.ndarray, dist: np.ndarray, m: int,
-            xlx: np.ndarray) -> dict[str, np.ndarray]:
+def _scores(
+    counts: np.ndarray, starts: np.ndarray, dist: np.ndarray, m: int, xlx: np.ndarray
+) -> dict[str, np.ndarray]:
     """Per-feature scores from class counts of every (feature, value).
 
     ``counts`` holds one row per class and one column per value; feature ``j``'s values are
@@ -89,8 +94,9 @@ class Node:
         self.feature, self.children = -1, None
 
 
-def branch_counts(codes: np.ndarray, y: np.ndarray, n_classes: int, idx: np.ndarray,
-                  feature: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+def branch_counts(
+    codes: np.ndarray, y: np.ndarray, n_classes: int, idx: np.ndarray, feature: int, k: int
+) -> tuple[np.ndarray, np.ndarray]:
     """``feature``'s values among the cases ``idx``, and the class counts per value (k x C)."""
     col = codes[idx, feature]
     rows = np.bincount(col * n_classes + y[idx], minlength=k * n_classes)
@@ -100,8 +106,16 @@ def branch_counts(codes: np.ndarray, y: np.ndarray, n_classes: int, idx: np.ndar
 class Grower:
     """Grows one tree over integer codes ``codes`` (n x f) and classes ``y``."""
 
-    def __init__(self, codes: np.ndarray, y: np.ndarray, n_classes: int, n_values: np.ndarray,
-                 m: int, max_depth: int | None, variant: str):
+    def __init__(
+        self,
+        codes: np.ndarray,
+        y: np.ndarray,
+        n_classes: int,
+        n_values: np.ndarray,
+        m: int,
+        max_depth: int | None,
+        variant: str,
+    ):
         self.codes, self.y, self.C = codes, y, n_classes
         self.variant = variant
         self.n_values = n_values
@@ -125,8 +139,7 @@ class Grower:
         zn += (self.y[idx] * self.n_fv)[:, None]
         return np.bincount(zn.ravel(), minlength=self.n_fv * self.C)
 
-    def _by_branch(self, idx: np.ndarray, feature: int, k: int
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def _by_branch(self, idx: np.ndarray, feature: int, k: int) -> tuple[np.ndarray, np.ndarray]:
         """``feature``'s values among the cases ``idx``, and the class counts per value (k x C)."""
         return branch_counts(self.codes, self.y, self.C, idx, feature, k)
 
@@ -157,11 +170,20 @@ class Grower:
 
     def _stops(self, dist: np.ndarray, n: int, depth: int) -> bool:
         """Whether a node of ``n`` cases with class counts ``dist`` at ``depth`` is a leaf."""
-        return bool(dist.max() == n or n < 2 * self.m or not len(self.active) or (
-            self.max_depth is not None and depth >= self.max_depth))
+        return bool(
+            dist.max() == n
+            or n < 2 * self.m
+            or not len(self.active)
+            or (self.max_depth is not None and depth >= self.max_depth)
+        )
 
-    def grow(self, idx: np.ndarray, depth: int, dist: np.ndarray | None = None,
-             counts: np.ndarray | None = None) -> Node:
+    def grow(
+        self,
+        idx: np.ndarray,
+        depth: int,
+        dist: np.ndarray | None = None,
+        counts: np.ndarray | None = None,
+    ) -> Node:
         """Grow the subtree of cases ``idx`` (class counts ``dist``, ``_counts`` if known)."""
         n = len(idx)
         if dist is None:
@@ -180,7 +202,7 @@ class Grower:
         sizes = rows.sum(axis=1)
         dists = rows.astype(np.float64)
         bounds = np.concatenate([[0], np.cumsum(sizes)])
-        subs = [order[bounds[v]:bounds[v + 1]] for v in range(len(sizes))]
+        subs = [order[bounds[v] : bounds[v + 1]] for v in range(len(sizes))]
         # the largest branch's counts are the node's minus the others' (integers: exact)
         big = int(sizes.argmax())
         known: list[np.ndarray | None] = [None] * len(subs)

@@ -54,14 +54,16 @@ def add_errors(n: float, e: float, cf: float = 0.25, variant: str = "j48") -> fl
             return max(n - e, 0.0)
         z = _deviate(cf)
         f = (e + 0.5) / n
-        r = (f + z * z / (2 * n) + z * math.sqrt(f / n - f * f / n + z * z / (4 * n * n))
-             ) / (1 + z * z / n)
+        r = (f + z * z / (2 * n) + z * math.sqrt(f / n - f * f / n + z * z / (4 * n * n))) / (
+            1 + z * z / n
+        )
         return r * n - e
     if e + 0.5 >= n:
         return 0.67 * (n - e)
     coeff = _coefficient(cf)
-    pr = (e + 0.5 + coeff / 2 + math.sqrt(coeff * ((e + 0.5) * (1 - (e + 0.5) / n) + coeff / 4))
-          ) / (n + coeff)
+    pr = (
+        e + 0.5 + coeff / 2 + math.sqrt(coeff * ((e + 0.5) * (1 - (e + 0.5) / n) + coeff / 4))
+    ) / (n + coeff)
     return n * pr - e
 
 
@@ -72,15 +74,21 @@ class Pruner:
     subtree may be replaced by its largest branch; leaf estimates are cached by ``(n, errors)``.
     """
 
-    def __init__(self, codes: np.ndarray, y: np.ndarray, n_classes: int, variant: str,
-                 cf: float, raising: bool):
+    def __init__(
+        self,
+        codes: np.ndarray,
+        y: np.ndarray,
+        n_classes: int,
+        variant: str,
+        cf: float,
+        raising: bool,
+    ):
         self.codes, self.y, self.C = codes, y, n_classes
         self.variant = variant
         self.cf, self.raising = cf, raising
         self._estimates: dict[tuple[int, float], float] = {}
 
-    def _by_branch(self, idx: np.ndarray, feature: int, k: int
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def _by_branch(self, idx: np.ndarray, feature: int, k: int) -> tuple[np.ndarray, np.ndarray]:
         """``feature``'s values among the cases ``idx``, and the class counts per value (k x C)."""
         return branch_counts(self.codes, self.y, self.C, idx, feature, k)
 
@@ -88,8 +96,9 @@ class Pruner:
         """Prune the tree grown on cases ``idx`` in place (C4.5's ``EstimateErrors``)."""
         self._prune(root, idx)
 
-    def _prune(self, node: Node, idx: np.ndarray, dist: np.ndarray | None = None,
-               again: bool = False) -> float:
+    def _prune(
+        self, node: Node, idx: np.ndarray, dist: np.ndarray | None = None, again: bool = False
+    ) -> float:
         """Prune ``node``'s subtree on cases ``idx`` (class counts ``dist``); its errors.
 
         Afterwards every node of the subtree holds the counts of the cases that reach it and,
@@ -140,8 +149,9 @@ class Pruner:
             node.errors = tree
         return node.errors
 
-    def _raised(self, big: Node, dist: np.ndarray, order: np.ndarray, start: int, end: int
-                ) -> float:
+    def _raised(
+        self, big: Node, dist: np.ndarray, order: np.ndarray, start: int, end: int
+    ) -> float:
         """Pessimistic errors of the largest branch ``big`` on all of a node's cases ``order``.
 
         ``order[start:end]`` are the branch's own cases and ``dist`` the node's class counts.

@@ -56,8 +56,15 @@ Folds = list[tuple[np.ndarray, np.ndarray]]
 class TreeData:
     """Fit-wide arrays: rank codes, classes, the ``n log n`` table and the growth rules."""
 
-    def __init__(self, X: np.ndarray, y: np.ndarray, n_classes: int, min_samples_leaf: int,
-                 max_depth: int | None, split_alpha: float | None):
+    def __init__(
+        self,
+        X: np.ndarray,
+        y: np.ndarray,
+        n_classes: int,
+        min_samples_leaf: int,
+        max_depth: int | None,
+        split_alpha: float | None,
+    ):
         self.X, self.y, self.C = X, y, n_classes
         self.V = max(int(X.max(initial=0)) + 1, 2)
         k = np.arange(len(y) + 1, dtype=np.float64)
@@ -100,8 +107,9 @@ class TreeData:
         info = self.nlogn[n] - float(self.nlogn[tot].sum())
         return bool(2.0 * info < self.gcrit[k] - 1e-6)
 
-    def ranking(self, H: np.ndarray, tot: np.ndarray, allowed: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
+    def ranking(
+        self, H: np.ndarray, tot: np.ndarray, allowed: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Features (original ids) with a valid, significant split, best first, and thresholds.
 
         A feature's score depends only on its own counts (element-wise arithmetic on an exact
@@ -140,8 +148,9 @@ class TreeData:
         return int(np.count_nonzero(self.y[te] == int(np.argmax(tot))))
 
 
-def grow(d: TreeData, tr: np.ndarray, te: np.ndarray, allowed: np.ndarray
-         ) -> tuple[int, np.ndarray]:
+def grow(
+    d: TreeData, tr: np.ndarray, te: np.ndarray, allowed: np.ndarray
+) -> tuple[int, np.ndarray]:
     """Grow the tree on features ``allowed`` from samples ``tr``, from scratch (no memo).
 
     Returns how many test samples ``te`` it predicts right, and the features it uses.
@@ -168,8 +177,9 @@ def grow(d: TreeData, tr: np.ndarray, te: np.ndarray, allowed: np.ndarray
 class _Node:
     __slots__ = ("tr", "te", "depth", "tot", "correct", "leaf", "js", "ts", "more", "kids", "H")
 
-    def __init__(self, d: TreeData, tr: np.ndarray, te: np.ndarray, depth: int,
-                 H: np.ndarray | None = None):
+    def __init__(
+        self, d: TreeData, tr: np.ndarray, te: np.ndarray, depth: int, H: np.ndarray | None = None
+    ):
         self.tr, self.te, self.depth = tr, te, depth
         self.tot = np.bincount(d.y[tr], minlength=d.C)
         self.correct = d.leaf_correct(self.tot, te)  # if it is a leaf
@@ -247,8 +257,10 @@ class FoldTrees:
                 else:
                     H_r = d.hist(tr_r)
                     H_l = nd.H - H_r
-            kids = (_Node(d, tr_l, nd.te[le], nd.depth + 1, H_l),
-                    _Node(d, tr_r, nd.te[~le], nd.depth + 1, H_r))
+            kids = (
+                _Node(d, tr_l, nd.te[le], nd.depth + 1, H_l),
+                _Node(d, tr_r, nd.te[~le], nd.depth + 1, H_r),
+            )
             nd.kids[j] = kids
         nd.H = None
         return kids
@@ -332,14 +344,14 @@ class FoldTrees:
                 stack += kids
 
 
-def remote_round(fold: FoldTrees, d: TreeData, S: np.ndarray
-                  ) -> tuple[FoldTrees, np.ndarray, int]:
+def remote_round(fold: FoldTrees, d: TreeData, S: np.ndarray) -> tuple[FoldTrees, np.ndarray, int]:
     fold.d, before = d, d.n_hist
     return fold, fold.round(S), d.n_hist - before
 
 
-def plain_candidates(d: TreeData, folds: Folds, S: np.ndarray, cands: list[int]
-                      ) -> tuple[np.ndarray, int]:
+def plain_candidates(
+    d: TreeData, folds: Folds, S: np.ndarray, cands: list[int]
+) -> tuple[np.ndarray, int]:
     before = d.n_hist
     out = np.zeros((len(cands), len(folds)), dtype=np.int64)
     for i, g in enumerate(cands):

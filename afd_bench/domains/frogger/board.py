@@ -79,8 +79,11 @@ def offset_name(dr: int, dc: int) -> str:
 
 
 OFFSETS: tuple[tuple[int, int], ...] = tuple(
-    (dr, dc) for dr in range(-(ROWS - 1), ROWS) for dc in range(-(COLS - 1), COLS)
-    if (dr, dc) != (0, 0))
+    (dr, dc)
+    for dr in range(-(ROWS - 1), ROWS)
+    for dc in range(-(COLS - 1), COLS)
+    if (dr, dc) != (0, 0)
+)
 FEATURE_NAMES: tuple[str, ...] = tuple(offset_name(dr, dc) for dr, dc in OFFSETS)
 #: observation index of the cell at (rows down, columns right) of the frog
 INDEX: dict[tuple[int, int], int] = {off: i for i, off in enumerate(OFFSETS)}
@@ -111,8 +114,11 @@ def _screen_map() -> np.ndarray:
     out = np.empty((ROWS, COLS, ROWS * COLS), dtype=np.intp)
     for r in range(ROWS):
         for c in range(COLS):
-            out[r, c] = [INDEX.get((rr - r, cc - c), len(OFFSETS))
-                         for rr in range(ROWS) for cc in range(COLS)]
+            out[r, c] = [
+                INDEX.get((rr - r, cc - c), len(OFFSETS))
+                for rr in range(ROWS)
+                for cc in range(COLS)
+            ]
     return out
 
 
@@ -122,14 +128,16 @@ _SCREEN_INDEX = _screen_map()
 def observe(screen: np.ndarray, frog: tuple[int, int]) -> np.ndarray:
     """The observation of a frog at ``frog`` (row, column) on ``screen`` (ROWS x COLS codes)."""
     padded = np.full((ROWS + 2 * _PAD_R, _PW), EMPTY, dtype=np.int64)
-    padded[_PAD_R:_PAD_R + ROWS, _PAD_C:_PAD_C + COLS] = screen
+    padded[_PAD_R : _PAD_R + ROWS, _PAD_C : _PAD_C + COLS] = screen
     return padded.ravel()[_OBS_INDEX[frog[0], frog[1]]]
 
 
 def locate(obs: np.ndarray) -> tuple[int, int]:
     """The frog's (row, column), read from how many cells above and left are on the screen."""
-    return (int(np.count_nonzero(obs[_UP_CELLS] != EMPTY)),
-            int(np.count_nonzero(obs[_LEFT_CELLS] != EMPTY)))
+    return (
+        int(np.count_nonzero(obs[_UP_CELLS] != EMPTY)),
+        int(np.count_nonzero(obs[_LEFT_CELLS] != EMPTY)),
+    )
 
 
 def screen_of(obs: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
@@ -145,11 +153,12 @@ def screen_of(obs: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
 
 _PHASE_CELLS = ROWS * COLS
 _PADDED_STATIC = np.full((PERIOD, ROWS + 2 * _PAD_R, _PW), EMPTY, dtype=np.int64)
-_PADDED_STATIC[:, _PAD_R:_PAD_R + ROWS, _PAD_C:_PAD_C + COLS] = STATIC
+_PADDED_STATIC[:, _PAD_R : _PAD_R + ROWS, _PAD_C : _PAD_C + COLS] = STATIC
 _ROAD_PADDED_ROWS = np.array(ROAD_ROWS) + _PAD_R
 #: _SOURCE[rightward][p, c]: the phase-0 column whose car is in column c at phase p
-_SOURCE = np.stack([(np.arange(COLS)[None, :] - step * np.arange(PERIOD)[:, None]) % COLS
-                    for step in (-1, 1)])
+_SOURCE = np.stack(
+    [(np.arange(COLS)[None, :] - step * np.arange(PERIOD)[:, None]) % COLS for step in (-1, 1)]
+)
 _KEY_INDEX = tuple(FEATURE_NAMES.index(n) for n in KEY_FEATURES)
 
 

@@ -82,12 +82,19 @@ class Frogger(Domain):
     #: own count (``Teacher.params["episodes"]``), since fast players fit more games in.
     default_demo_episodes: int | None = None
 
-    def __init__(self, *, max_steps: int = 200, cars_per_lane: tuple[int, int] = (2, 2),
-                 render_mode: str | None = None):
+    def __init__(
+        self,
+        *,
+        max_steps: int = 200,
+        cars_per_lane: tuple[int, int] = (2, 2),
+        render_mode: str | None = None,
+    ):
         lo, hi = (int(x) for x in cars_per_lane)
         if not 0 <= lo <= hi <= COLS:
-            raise ValueError(f"cars_per_lane must be (lo, hi) with 0 <= lo <= hi <= {COLS}, "
-                             f"got {cars_per_lane!r}")
+            raise ValueError(
+                f"cars_per_lane must be (lo, hi) with 0 <= lo <= hi <= {COLS}, "
+                f"got {cars_per_lane!r}"
+            )
         if int(max_steps) < 1:
             raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
         if render_mode not in (None, "ansi"):
@@ -97,7 +104,7 @@ class Frogger(Domain):
         self.render_mode = render_mode
         self._init_spaces()
         self._boards = _PADDED_STATIC.reshape(PERIOD, -1)
-        self._screens = _PADDED_STATIC[:, _PAD_R:_PAD_R + ROWS, _PAD_C:_PAD_C + COLS]
+        self._screens = _PADDED_STATIC[:, _PAD_R : _PAD_R + ROWS, _PAD_C : _PAD_C + COLS]
         self._cells: list[int] = self._screens.ravel().tolist()
         self.frog = (START_ROW, 0)
         self._t = 0
@@ -125,8 +132,10 @@ class Frogger(Domain):
         rightward = np.zeros(len(ROAD_ROWS), dtype=bool)
         for row, (direction, cols) in traffic.items():
             if row not in ROAD_ROWS or direction not in ("L", "R"):
-                raise ValueError(f"traffic must map road rows {ROAD_ROWS} to ('L' or 'R', "
-                                 f"columns), got {row!r}: {(direction, cols)!r}")
+                raise ValueError(
+                    f"traffic must map road rows {ROAD_ROWS} to ('L' or 'R', "
+                    f"columns), got {row!r}: {(direction, cols)!r}"
+                )
             lane = ROAD_ROWS.index(row)
             occupied[lane, list(cols)] = True
             rightward[lane] = direction == "R"
@@ -139,9 +148,9 @@ class Frogger(Domain):
         lanes = occupied[np.arange(n_lanes)[:, None, None], _SOURCE[rightward.astype(int)]]
         codes = np.where(lanes, np.where(rightward, CAR_R, CAR_L)[:, None, None], GOOD)
         padded = _PADDED_STATIC.copy()
-        padded[:, _ROAD_PADDED_ROWS, _PAD_C:_PAD_C + COLS] = codes.transpose(1, 0, 2)
+        padded[:, _ROAD_PADDED_ROWS, _PAD_C : _PAD_C + COLS] = codes.transpose(1, 0, 2)
         self._boards = padded.reshape(PERIOD, -1)
-        self._screens = padded[:, _PAD_R:_PAD_R + ROWS, _PAD_C:_PAD_C + COLS]
+        self._screens = padded[:, _PAD_R : _PAD_R + ROWS, _PAD_C : _PAD_C + COLS]
         self._cells = self._screens.ravel().tolist()  # fast scalar look-ups in step()
 
     def screen(self) -> np.ndarray:
@@ -152,8 +161,9 @@ class Frogger(Domain):
         r, c = self.frog
         return self._boards[self._t % PERIOD][_OBS_INDEX[r, c]]
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start a game: new traffic; the frog in a random column of the bottom row.
 
         Options:
@@ -174,8 +184,11 @@ class Frogger(Domain):
         self._done = False
         if options.get("frog") is not None:
             r, c = (int(x) for x in options["frog"])
-            if not (0 <= r < ROWS and 0 <= c < COLS) or self._screens[0, r, c] != GOOD or (
-                    r == GOAL_ROW):
+            if (
+                not (0 <= r < ROWS and 0 <= c < COLS)
+                or self._screens[0, r, c] != GOOD
+                or (r == GOAL_ROW)
+            ):
                 raise ValueError(f"frog must start on a safe cell below the goals, got {(r, c)}")
             self.frog = (r, c)
         elif options.get("exploring_start"):
@@ -218,8 +231,13 @@ class Frogger(Domain):
             return self._obs(), -1.0, False, truncated, info
         self._done = True
         win = outcome == "goal"
-        return (self._obs(), 100.0 if win else -100.0, True, False,
-                {"success": win, "outcome": outcome})
+        return (
+            self._obs(),
+            100.0 if win else -100.0,
+            True,
+            False,
+            {"success": win, "outcome": outcome},
+        )
 
     def render(self) -> str | None:
         """The screen as text (``F`` frog, ``>``/``<`` cars, ``~`` water, ``.`` safe)."""

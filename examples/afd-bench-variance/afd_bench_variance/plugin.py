@@ -61,17 +61,22 @@ class VarianceSelector(DemoSelector):
 
     def _select(self, X, y, groups, episodes):
         threshold = self.threshold
-        if isinstance(threshold, bool) or not isinstance(threshold, int | float) or not (
-                0.0 <= threshold < 1.0):
+        if (
+            isinstance(threshold, bool)
+            or not isinstance(threshold, int | float)
+            or not (0.0 <= threshold < 1.0)
+        ):
             raise ValueError(f"threshold must be a number in [0, 1), got {threshold!r}")
         entropy = normalised_entropy(X)
         mask = entropy > threshold
         if not mask.any():
             mask[int(np.argmax(entropy))] = True
         self.entropy_ = entropy
-        self.trace_ = {"threshold": float(threshold),
-                       "entropy": [round(float(e), 6) for e in entropy],
-                       "kept": [int(i) for i in np.flatnonzero(mask)]}
+        self.trace_ = {
+            "threshold": float(threshold),
+            "entropy": [round(float(e), 6) for e in entropy],
+            "kept": [int(i) for i in np.flatnonzero(mask)],
+        }
         return mask
 
 
@@ -93,8 +98,11 @@ class SpreadSelector(SelectorMixin, BaseEstimator):
 
     def fit(self, X, y):
         X, y = validate_data(self, X, y)
-        if isinstance(self.min_values, bool) or not isinstance(self.min_values, int) or (
-                self.min_values < 1):
+        if (
+            isinstance(self.min_values, bool)
+            or not isinstance(self.min_values, int)
+            or (self.min_values < 1)
+        ):
             raise ValueError(f"min_values must be an integer >= 1, got {self.min_values!r}")
         self.n_values_ = np.array([len(np.unique(X[:, j])) for j in range(X.shape[1])])
         self.support_ = self.n_values_ >= self.min_values

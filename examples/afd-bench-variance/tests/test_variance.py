@@ -33,7 +33,11 @@ def test_keeps_varying_features_and_ignores_actions():
     assert VarianceSelector().fit(X, y2).get_support().tolist() == sel.get_support().tolist()
     assert sel.trace_["kept"] == [1, 3]
     assert VarianceSelector(threshold=0.05).fit(X, y1).get_support().tolist() == [
-        False, True, True, True]
+        False,
+        True,
+        True,
+        True,
+    ]
 
 
 def test_keeps_the_most_variable_feature_when_none_pass():
