@@ -52,7 +52,8 @@ def arg_docs(obj: Any) -> dict[str, str]:
 
 
 def _first_sentence(text: str) -> str:
-    match = re.match(r"(.+?\.)(\s|$)", text)
+    """Up to the first full stop that ends a sentence (not the one in "e.g." or "i.e.")."""
+    match = re.match(r"(.+?(?<!\be\.g)(?<!\bi\.e)\.)(\s|$)", text)
     return (match.group(1) if match else text).strip()
 
 

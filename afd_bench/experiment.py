@@ -176,6 +176,19 @@ def seed_selector(selector: Any, ss: np.random.SeedSequence) -> Any:
     return selector
 
 
+def select_features(
+    spec: RunSpec, selector: Any, demos: Demonstrations, ss: np.random.SeedSequence
+) -> tuple[tuple[int, ...] | None, Any, list[str]]:
+    """Fit the run's selector: the chosen columns (None: all), its trace and its warnings."""
+    selector = seed_selector(selector, ss)
+    selector_warnings = fit_selector(selector, demos)
+    mask = np.asarray(selector.get_support(), dtype=bool)
+    if not mask.any():
+        raise AfdBenchError(f"selector {spec.selector!r} selected no features")
+    features = None if mask.all() else tuple(int(i) for i in np.flatnonzero(mask))
+    return features, getattr(selector, "trace_", None), selector_warnings
+
+
 def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = None) -> RunResult:
     """Run ``spec``; raises on failure (``run`` turns failures into stored results)."""
     t0 = time.perf_counter()
@@ -192,21 +205,11 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
 
     names = list(env.feature_names)
     t_sel = time.perf_counter()
-    trace = None
-    selector_warnings: list[str] = []
     if solver.uses_features and demos is not None:
-        selector = seed_selector(selector, ss)
-        selector_warnings = fit_selector(selector, demos)
-        mask = np.asarray(selector.get_support(), dtype=bool)
-        features: tuple[int, ...] | None = tuple(int(i) for i in np.flatnonzero(mask))
-        trace = getattr(selector, "trace_", None)
+        features, trace, selector_warnings = select_features(spec, selector, demos, ss)
     else:
-        features = None
+        features, trace, selector_warnings = None, None, []
     selection_seconds = time.perf_counter() - t_sel
-    if features is not None and len(features) == len(names):
-        features = None
-    if features is not None and len(features) == 0:
-        raise AfdBenchError(f"selector {spec.selector!r} selected no features")
 
     ev = EvalSettings(**spec.evaluation)
     budget = Budget(**spec.budget)
@@ -234,15 +237,9 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
         "final_mean": final.metric(env.metric),
         "final_return": final.mean_return,
         "final_success": final.success_rate,
-        "episodes": learned.episodes,
-        "episodes_to_converge": learned.converged_episode,
-        "steps_to_converge": learned.converged_steps,
-        "episodes_to_max": learned.max_reached_episode,
-        "steps": learned.steps,
-        "policy_size": learned.policy_size,
+        **_learning_metrics(learned),
         "n_selected": len(selected),
         "selection_seconds": selection_seconds if solver.uses_features else 0.0,
-        "solver_seconds": learned.seconds,
         "wall_seconds": time.perf_counter() - t0,
         "n_demo_samples": 0 if demos is None else len(demos),
         "n_demo_episodes": 0 if demos is None else demos.n_episodes,
@@ -251,6 +248,7 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
         "selector_warnings": selector_warnings,
         "policy_score": policy_score,
     }
+    best = {} if demos is None else {k: v for k, v in demos.info.items() if k == "best_teacher"}
     return RunResult(
         spec=spec,
         status="ok",
@@ -258,19 +256,22 @@ def execute(spec: RunSpec, progress: Callable[[dict[str, Any]], None] | None = N
         selected_features=selected,
         selector_trace=jsonable(trace),
         curve=[p.to_json() for p in learned.curve],
-        info=jsonable(
-            {
-                **learned.info,
-                **policy_score,
-                **(
-                    {"best_teacher": demos.info["best_teacher"]}
-                    if demos is not None and "best_teacher" in demos.info
-                    else {}
-                ),
-            }
-        ),
+        info=jsonable({**learned.info, **policy_score, **best}),
         provenance=provenance(spec),
     )
+
+
+def _learning_metrics(learned: LearnResult) -> dict[str, Any]:
+    """What a solver's result says about training: budget used, convergence, table size."""
+    return {
+        "episodes": learned.episodes,
+        "episodes_to_converge": learned.converged_episode,
+        "steps_to_converge": learned.converged_steps,
+        "episodes_to_max": learned.max_reached_episode,
+        "steps": learned.steps,
+        "policy_size": learned.policy_size,
+        "solver_seconds": learned.seconds,
+    }
 
 
 #: library deprecation notices are for developers, not for the reader of a run

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from afd_bench.plugins import get_selector, reset_plugins
-from afd_bench.selectors import cfs as cfs_module
+from afd_bench.selectors import symmetric_uncertainty as su_module
 from afd_bench.selectors.cfs import CFS, CFSVoting, SymmetricUncertainty
 
 
@@ -88,7 +88,7 @@ def test_bitset_and_fallback_counting_agree(monkeypatch):
     X = np.column_stack([r[:, :4] % 5, r[:, 4] % 70, -(r[:, 5] % 3)])  # wide and negative codes
     y = (X[:, 0] + X[:, 1]) % 4
     fast = SymmetricUncertainty(X, y)
-    monkeypatch.setattr(cfs_module, "_BITSET_LIMIT", 0)
+    monkeypatch.setattr(su_module, "_BITSET_LIMIT", 0)
     slow = SymmetricUncertainty(X, y)
     assert slow._bits is None and fast._bits is not None
     np.testing.assert_array_equal(fast.class_corr, slow.class_corr)
@@ -259,7 +259,7 @@ def test_wide_subsets_summed_incrementally_agree_with_weka_order(monkeypatch):
     full = tuple(range(X.shape[1]))
     node = tuple(range(0, 66))
     fast = [su.child_merits(full, False)[2], su.child_merits(node, True)[2], su.merit(full)]
-    monkeypatch.setattr(cfs_module, "_EXACT_ORDER_MAX", 10_000)
+    monkeypatch.setattr(su_module, "_EXACT_ORDER_MAX", 10_000)
     exact = [su.child_merits(full, False)[2], su.child_merits(node, True)[2], su.merit(full)]
     for a, b in zip(fast, exact, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12)

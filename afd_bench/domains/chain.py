@@ -114,7 +114,16 @@ class ChainTeacher(Teacher):
 
 
 class Chain(Domain):
-    """The Fig. 1-like chain MDP (see the module docstring): F1 in {U, D}, two actions."""
+    """The Fig. 1-like chain MDP (see the module docstring): F1 in {U, D}, two actions.
+
+    Args:
+        gamma: Discount factor of returns and state values, strictly between 0 and 1.  The
+            optimal policy is the same for every such value, but how often Q-learning on
+            ``F1`` alone happens to hold the optimum depends on it (see the module docstring).
+        max_steps: Episode length in steps (at least 1), after which an episode is
+            truncated, since the task has no terminal state.  ``max_return`` is what the
+            optimal loop collects in that many steps: 10 for the default 30.
+    """
 
     name = "chain"
     metric = "return"

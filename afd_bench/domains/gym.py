@@ -35,7 +35,29 @@ def _make(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
 
 
 class GymDomain(Domain):
-    """A Gymnasium env seen through the Domain contract (see the module docstring)."""
+    """A Gymnasium env seen through the Domain contract (see the module docstring).
+
+    Args:
+        env_id: Gymnasium id of the env to wrap, passed to ``gymnasium.make`` (what
+            ``gym:<env id>`` spells).
+        make_kwargs: Extra keyword arguments for ``gymnasium.make``, such as FrozenLake's
+            ``is_slippery`` or ``max_episode_steps`` (None: none).
+        factor: Split a ``Discrete`` state index into one feature per component of the
+            env's ``decode`` (as Taxi offers); False keeps the index as a single feature.
+            Ignored when the env has no ``decode`` or another observation space.
+        exploring_steps: Most uniformly random actions an exploring start takes after a
+            normal reset (their number is drawn from 0 to this).  If the episode ends during
+            them, the start is a fresh normal reset instead.  They count towards a time
+            limit the env registers (its ``max_episode_steps``).
+        gamma: Discount factor of the returns the solvers learn (default 1.0: undiscounted).
+            It is not checked; the domain contract wants it in (0, 1].
+        max_steps: Step cap after which an episode is truncated (None: the env's registered
+            ``max_episode_steps``, else 1000); a registered limit still applies, so only a
+            shorter cap takes effect.  To lengthen episodes, set ``max_episode_steps`` in
+            ``make_kwargs``.
+        feature_names: Names of the observation's features in order, one per feature (None:
+            ``x0``, ``x1``, ...).
+    """
 
     name = "gym"
 

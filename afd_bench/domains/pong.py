@@ -96,7 +96,16 @@ def intercept_row(bx: int, by: int, vx: int, vy: int) -> int:
 
 
 class Pong(Domain):
-    """The paper's Pong: 24x18x24x24x24 states, actions Up/Down, +10 per returned ball."""
+    """The paper's Pong: 24x18x24x24x24 states, actions Up/Down, +10 per returned ball.
+
+    Args:
+        random_serve: Serve the ball from a uniformly random row at a random slope (1 to 4
+            quarter rows per step, up or down) instead of the fixed serve.  The default
+            False serves from row 12 at slope 2 downwards, which keeps the game learnable
+            from few episodes; the random serve is a harder variant (see the module
+            docstring).  Either way the opponent starts at a random row and the ball comes
+            towards us from the middle column, so ``max_return`` stays 60.
+    """
 
     name = "pong"
     metric = "return"

@@ -20,7 +20,6 @@ Numeric tables keep numbers (NaN where undefined); formatting is a separate step
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from collections import Counter, defaultdict
@@ -32,7 +31,14 @@ import pandas as pd
 
 import afd_bench.reports.stats as stats
 from afd_bench.plugins import load_plugins
-from afd_bench.reports.paper import markov_claim, paper_figure
+from afd_bench.reports.formatting import format_value, interval
+from afd_bench.reports.markov import (
+    MARKOV_DOMAIN,
+    NON_RL_SOLVERS,
+    format_markov,
+    markov_break_table,
+)
+from afd_bench.reports.paper import paper_figure
 from afd_bench.reports.records import (
     RUN_FIELDS,
     first_line,
@@ -41,6 +47,7 @@ from afd_bench.reports.records import (
     run_record,
     runs_table,
 )
+from afd_bench.reports.selection import feature_frequency, feature_frequency_wide
 
 __all__ = [
     "RUN_FIELDS",
@@ -60,11 +67,12 @@ __all__ = [
     "failed_runs_table",
     "format_value",
     "first_line",
+    "selector_warnings_table",
+    "MARKOV_DOMAIN",
+    "NON_RL_SOLVERS",
 ]
 
 KIND_ORDER = {"teacher": 0, "rl": 1, "lfd": 2, "afd": 3}
-NON_RL_SOLVERS = ("teacher", "direct-lfd")
-MARKOV_DOMAIN = "chain"
 
 
 def groups(results: Iterable[Any]) -> dict[tuple[str, str], list[Any]]:
@@ -236,37 +244,6 @@ def comparison_table(
     return pd.DataFrame(out)
 
 
-def format_value(v: Any, metric: str = "return") -> str:
-    """A metric value for display: success rate in %, returns with sensible digits."""
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        return "–"
-    if not math.isfinite(f):
-        return "–"
-    if metric == "success_rate":
-        return f"{100.0 * f:.1f}%"
-    return f"{f:.{_decimals(f)}f}"
-
-
-def _decimals(f: float) -> int:
-    """Digits after the point for a return of this size (0 from 100 up, 1 from 10, else 2)."""
-    return 0 if abs(f) >= 100 else 1 if abs(f) >= 10 else 2
-
-
-def _interval(mean: float, low: float, high: float, n: int, metric: str) -> str:
-    """``mean ± half-width`` (the half-width with the mean's precision; % points for rates)."""
-    if n == 0 or not math.isfinite(mean):
-        return "–"
-    text = format_value(mean, metric)
-    if not (math.isfinite(low) and math.isfinite(high)):
-        return f"{text} (1 seed)"
-    half = (high - low) / 2.0
-    if metric == "success_rate":
-        return f"{text} ± {100.0 * half:.1f}"
-    return f"{text} ± {half:.{_decimals(mean)}f}"
-
-
 def _count(median: float, k: int, n: int, trained: bool) -> str:
     if not trained:
         return "–"
@@ -298,7 +275,7 @@ def format_comparison(df: pd.DataFrame) -> pd.DataFrame:
             notes.append(f"key features kept: {r['key_features_kept']:.0f}")
         row = {
             "Method": r["method"],
-            title: _interval(r["mean"], r["ci_low"], r["ci_high"], r["n_ok"], metric),
+            title: interval(r["mean"], r["ci_low"], r["ci_high"], r["n_ok"], metric),
             "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
             "Episodes to converge (median)": _count(
                 r["episodes_to_converge"], r["n_converged"], r["n_ok"], trained
@@ -319,189 +296,6 @@ def format_comparison(df: pd.DataFrame) -> pd.DataFrame:
         row["Paper"] = f"{r['paper']} ({r['paper_source']})" if r["paper"] else ""
         row["Notes"] = "; ".join(notes)
         rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def _method_signature(spec: Any) -> str:
-    return json.dumps(
-        [spec.selector, spec.selector_params, spec.solver, spec.solver_params],
-        sort_keys=True,
-        default=str,
-    )
-
-
-def _selection_by_seed(runs: Sequence[Any]) -> dict[str, dict[int, list[str]]]:
-    """For each method: its feature selection per seed (AfD runs only, first ok run).
-
-    Methods are named by their suite label, or by the selector when unlabelled.  Unlabelled
-    methods (runs made through the Python API) that share a selector but differ in solver or
-    parameters are named by ``run_label`` instead, with their parameters if that is not
-    enough, so they stay apart rather than one hiding the others.
-    """
-    ok = [r for r in runs if r.status == "ok" and row_kind(r.spec) == "afd"]
-    by_selector: dict[str, set[str]] = defaultdict(set)
-    by_label: dict[str, set[str]] = defaultdict(set)
-    for r in ok:
-        if not getattr(r.spec, "label", None):
-            sig = _method_signature(r.spec)
-            by_selector[r.spec.selector].add(sig)
-            by_label[run_label(r.spec)].add(sig)
-
-    def name(spec: Any) -> str:
-        if getattr(spec, "label", None):
-            return str(spec.label)
-        if len(by_selector[spec.selector]) == 1:
-            return str(spec.selector)
-        method = run_label(spec)
-        if len(by_label[method]) > 1:
-            params = {**spec.selector_params, **spec.solver_params}
-            method += f" {json.dumps(params, sort_keys=True, default=str)}"
-        return method
-
-    out: dict[str, dict[int, list[str]]] = defaultdict(dict)
-    for r in ok:
-        method = name(r.spec)
-        out[method].setdefault(int(r.spec.seed), list(r.selected_features or []))
-    return {k: out[k] for k in sorted(out)}
-
-
-def feature_frequency(runs: Sequence[Any]) -> pd.DataFrame:
-    """How often each selector kept each feature across seeds (long format).
-
-    Columns ``selector, feature, count, n_seeds, fraction, key``; ``key`` marks features that
-    some run reported among the domain's key features.  Sorted by selector, then most
-    frequent first, then name.
-    """
-    key: set[str] = set()
-    for r in runs:
-        kept = (r.metrics or {}).get("key_features_kept")
-        if r.status == "ok" and kept:
-            key.update(str(k) for k in kept)
-    rows = []
-    for selector, seeds in _selection_by_seed(runs).items():
-        counts = Counter(f for feats in seeds.values() for f in set(feats))
-        n = len(seeds)
-        for feat, c in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])):
-            rows.append(
-                {
-                    "selector": selector,
-                    "feature": feat,
-                    "count": c,
-                    "n_seeds": n,
-                    "fraction": c / n,
-                    "key": feat in key,
-                }
-            )
-    return pd.DataFrame(
-        rows, columns=["selector", "feature", "count", "n_seeds", "fraction", "key"]
-    )
-
-
-def feature_frequency_wide(freq: pd.DataFrame) -> pd.DataFrame:
-    """Features × selectors with ``count/n_seeds`` strings (most often chosen first)."""
-    if freq.empty:
-        return pd.DataFrame()
-    selectors = sorted(freq["selector"].unique())
-    totals = freq.groupby("feature")["count"].sum()
-    feats = sorted(totals.index, key=lambda f: (-totals[f], f))
-    n_by = freq.groupby("selector")["n_seeds"].first()
-    key = set(freq.loc[freq["key"], "feature"])
-    rows = []
-    for f in feats:
-        row = {"Feature": f + (" (key)" if f in key else "")}
-        sub = freq[freq["feature"] == f].set_index("selector")["count"]
-        for s in selectors:
-            row[s] = f"{int(sub.get(s, 0))}/{int(n_by[s])}"
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def _optimal(r: Any, best: float | None) -> bool | None:
-    flag = (r.info or {}).get("optimal")
-    if isinstance(flag, bool | np.bool_):
-        return bool(flag)
-    v = (r.metrics or {}).get("final_mean")
-    if best is None or v is None or not math.isfinite(float(v)):
-        return None
-    return float(v) >= best - 1e-9 * max(1.0, abs(best))
-
-
-def markov_break_table(
-    runs: Sequence[Any], max_return: float | None = None, confidence: float = 0.95
-) -> pd.DataFrame:
-    """The Markov-break table of the ``chain`` domain (paper Fig. 1).
-
-    Rows: abstraction (``selected`` subset vs ``all`` features) × RL solver.  ``optimal`` per
-    run is ``info["optimal"]`` when the solver reports it, else ``final_mean`` reaching the
-    best achievable return (``max_return``, or the best final mean of any chain run).
-    Columns: ``abstraction, selector, solver, features, n_ok, n_failed, n_optimal,
-    optimal_rate, mean, ci_low, ci_high, paper``.
-    """
-    chain = [
-        r for r in runs if r.spec.domain == MARKOV_DOMAIN and r.spec.solver not in NON_RL_SOLVERS
-    ]
-    if not chain:
-        return pd.DataFrame()
-    best = max_return
-    if best is None:
-        vals = stats.finite((r.metrics or {}).get("final_mean") for r in chain if r.status == "ok")
-        best = float(vals.max()) if vals.size else None
-    by: dict[tuple[int, str, str], list[Any]] = defaultdict(list)
-    for r in chain:
-        abstraction = "all" if r.spec.selector == "all" else "selected"
-        by[(0 if abstraction == "selected" else 1, r.spec.selector, r.spec.solver)].append(r)
-    rows = []
-    for (order, selector, solver), rs in sorted(by.items()):
-        abstraction = "selected" if order == 0 else "all"
-        ok = [r for r in rs if r.status == "ok"]
-        flags = [f for f in (_optimal(r, best) for r in ok) if f is not None]
-        iv = stats.mean_ci([(r.metrics or {}).get("final_mean") for r in ok], confidence)
-        feats = Counter(tuple(r.selected_features or ()) for r in ok)
-        rows.append(
-            {
-                "abstraction": abstraction,
-                "selector": selector,
-                "solver": solver,
-                "features": ", ".join(feats.most_common(1)[0][0]) if feats else "",
-                "n_ok": len(ok),
-                "n_failed": len(rs) - len(ok),
-                "n_optimal": sum(flags),
-                "optimal_rate": (sum(flags) / len(flags)) if flags else float("nan"),
-                "mean": iv.mean,
-                "ci_low": iv.low,
-                "ci_high": iv.high,
-                "paper": markov_claim(solver, abstraction),
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-def format_markov(df: pd.DataFrame) -> pd.DataFrame:
-    """Display strings for a :func:`markov_break_table`."""
-    rows = []
-    for r in df.to_dict("records"):
-        where = (
-            f"selected subset ({r['selector']}: {r['features']})"
-            if r["abstraction"] == "selected"
-            else "all features"
-        )
-        rate = (
-            "–"
-            if not math.isfinite(r["optimal_rate"])
-            else f"{100 * r['optimal_rate']:.0f}% ({r['n_optimal']}/{r['n_ok']})"
-        )
-        rows.append(
-            {
-                "Abstraction": where,
-                "Solver": r["solver"],
-                "Optimal policy": rate,
-                "Return (mean ± 95% CI)": _interval(
-                    r["mean"], r["ci_low"], r["ci_high"], r["n_ok"], "return"
-                ),
-                "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
-                "Paper (Fig. 1)": r["paper"],
-            }
-        )
     return pd.DataFrame(rows)
 
 

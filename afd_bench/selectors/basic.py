@@ -27,7 +27,14 @@ class AllFeatures(DemoSelector):
 
 
 class NamedFeatures(DemoSelector):
-    """Keep exactly the features in ``names`` (names or column indices), whatever the data."""
+    """Keep exactly the features in ``names`` (names or column indices), whatever the data.
+
+    Args:
+        names: The features to keep: feature names or 0-based integer column indices, or a
+            single name as a string; it must not be empty.  Written ``features:<name>,...``
+            every item is a name (a digit string is not read as an index).  Unknown names
+            and out-of-range indices are errors when the selector is fitted.
+    """
 
     name = "features"
 

@@ -35,9 +35,35 @@ from afd_bench.selectors.sparse_logistic import Design, fit_l1_multinomial
 class L1Selector(DemoSelector):
     """Sparse multinomial logistic regression; C picked by the sparsest-within-tolerance rule.
 
-    ``max_iter`` caps the solver's iterations per working set; ``random_state`` is accepted
-    for a uniform interface (the solver draws no random numbers).  Fitted: ``C_``, ``coef_``
-    and ``intercept_`` at that C (actions x one-hot columns), ``n_iter_``, ``trace_``.
+    Args:
+        tol: Relative-accuracy tolerance: the chosen C keeps the fewest features among the
+            C's whose cross-validated gain over the majority classifier is at least
+            ``1 - tol`` of the best C's.  It also sets the early stop (see ``patience``).
+        cv: Number of cross-validation folds, grouped by episode (else by teacher, else 20
+            contiguous blocks); capped at the number of groups, at least 2.
+        n_cs: Number of C values on the path (at least 1), evenly spaced in log scale.
+        c_range: Decades of C the path spans above ``l1_min_c`` (the C below which every
+            coefficient is zero): it runs from ``10**0.1`` to ``10**c_range`` times that C,
+            strongest penalty first.
+        max_iter: Cap on the solver's accelerated iterations per working-set solve (for
+            every C, fold and the final refit).
+        patience: Early stop: the path ends once the last ``patience`` values of C have
+            raised the best cross-validated gain by no more than a factor ``1 + tol``.
+        solver_tol: Optimality tolerance (> 0, relative to the penalty ``1/C``) of the
+            full-data fits, which decide the kept features; the chosen C is refitted to a
+            tenth of it.
+        cv_solver_tol: Looser optimality tolerance (> 0, relative to the penalty ``1/C``) of
+            the cross-validation fits, of which only the test accuracy is used.
+        random_state: Accepted for a uniform interface and ignored: the solver draws no
+            random numbers and the folds are not shuffled.
+
+    Attributes:
+        C_: The chosen C.
+        coef_: Coefficients at that C (actions x one-hot columns, as scikit-learn lays them).
+        intercept_: Intercepts at that C, one per action.
+        n_iter_: Solver iterations spent on the chosen C (path fit and refit).
+        trace_: The majority accuracy and, per C on the path, its CV accuracy and kept
+            features.
     """
 
     name = "l1"

@@ -16,7 +16,25 @@ from afd_bench.selectors.ranking import RankingSelector
 
 
 class MutualInfoSelector(RankingSelector):
-    """Mutual-information ranking, cut where a tree on the top k matches all features."""
+    """Mutual-information ranking, cut where a tree on the top k matches all features.
+
+    Args:
+        tol: Relative-accuracy tolerance of the cut: the shortest prefix of the ranking
+            whose cross-validated gain over the majority classifier is at least ``1 - tol``
+            of the best gain (of all features or of any prefix scored) is kept.
+        cv: Number of cross-validation folds, grouped by episode (else by teacher, else 20
+            contiguous blocks); capped at the number of groups, at least 2.
+        max_features: Longest prefix of the ranking that is scored (None: all features);
+            if none of those prefixes is within ``tol``, every feature is kept.
+        lookahead: How many prefixes past a qualifying cut are scored before it is accepted
+            (an integer >= 1), in case a longer one raises the best gain; ``"auto"``:
+            ``ceil(sqrt(p))`` for ``p`` features, at least 2.
+        min_samples_leaf: Fewest training samples in a leaf of the entropy-split CART trees
+            that score the prefixes.
+        max_depth: Depth limit of those trees (None: unlimited).
+        random_state: Seed of those trees (scikit-learn breaks ties between equally good
+            splits at random); None: a run draws one from its seed.
+    """
 
     name = "mutual-info"
 

@@ -66,7 +66,17 @@ def build_value(value: Any) -> Any:
 
 
 class SklearnSelector(DemoSelector):
-    """Run a third-party scikit-learn selector given by dotted path (``estimator``)."""
+    """Run a third-party scikit-learn selector given by dotted path (``estimator``).
+
+    Args:
+        estimator: Dotted path of the selector class to build, which must offer
+            ``get_support()`` or mlxtend's ``k_feature_idx_`` (what ``sklearn:<path>``
+            spells; default scikit-learn's ``SelectKBest`` with its own defaults).
+        params: Keyword arguments for that class's constructor (None: its defaults).  Values
+            written ``{"class": ..., "params": ...}`` or ``{"function": ...}`` are built
+            into objects first; spelled ``sklearn:<path>``, the run's selector parameters
+            become these.
+    """
 
     name = "sklearn"
 
@@ -137,7 +147,24 @@ def _mlxtend_trace(est: Any) -> list[dict]:
 
 
 class MlxtendSFS(DemoSelector):
-    """mlxtend's backward SequentialFeatureSelector with an entropy tree (ready-made entry)."""
+    """mlxtend's backward SequentialFeatureSelector with an entropy tree (ready-made entry).
+
+    Args:
+        cv: Number of ``GroupKFold`` folds, grouped by episode (else by teacher, else 20
+            contiguous blocks); unlike the other selectors' ``cv`` it is not capped, so it
+            must not exceed the number of episodes (or groups).
+        k_features: mlxtend's size rule: ``"parsimonious"`` (the smallest subset within one
+            standard error of the best CV accuracy), ``"best"`` (the best CV accuracy), an
+            int (eliminate down to that many features) or a ``(min, max)`` pair (the best
+            size in that range).
+        floating: Use sequential backward floating selection, which after each removal
+            re-adds removed features while that beats the best subset of the resulting size.
+        min_samples_leaf: Fewest training samples in a leaf of the entropy tree that scores
+            the subsets.
+        random_state: Seed of that tree (scikit-learn breaks ties between equally good
+            splits at random); None: a run draws one from its seed.
+        n_jobs: Number of CPUs mlxtend evaluates candidate subsets on in parallel (-1: all).
+    """
 
     name = "mlxtend-sfs"
 

@@ -1,0 +1,247 @@
+"""The ``afd-bench`` argument parser: one ``_add_<command>`` per command, and argument types."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from afd_bench.errors import InputError
+from afd_bench.plugins import DISABLE_ENV, KINDS
+from afd_bench.version import __version__
+
+DEFAULT_OUTPUT = "afd-results"
+FORMATS = ("html", "md", "csv", "json")
+
+
+class UsageError(InputError):
+    """A command line argparse rejects."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser that raises instead of printing usage and exiting."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _global_options(parser: argparse.ArgumentParser, suppress: bool) -> None:
+    default = argparse.SUPPRESS if suppress else False
+    parser.add_argument(
+        "--debug", action="store_true", default=default, help="show the traceback of an error"
+    )
+    parser.add_argument(
+        "--no-plugins",
+        action="store_true",
+        default=default,
+        help=f"do not load third-party plugins (sets {DISABLE_ENV}=1)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``afd-bench`` (exposed for documentation and tests)."""
+    p = _Parser(
+        prog="afd-bench",
+        description="Abstraction from Demonstration benchmarks: "
+        "select the features teachers use, learn in the small space, compare.",
+    )
+    p.add_argument("--version", action="version", version=f"afd-bench {__version__}")
+    _global_options(p, suppress=False)
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    _add_list(sub)
+    _add_demos(sub)
+    _add_select(sub)
+    _add_compare(sub)
+    _add_describe(sub)
+    _add_report(sub)
+    return p
+
+
+def _add_list(sub: Any) -> None:
+    c = sub.add_parser("list", help="list plugins (domains, selectors, solvers, suites)")
+    c.add_argument("--json", action="store_true", help="print JSON")
+    _global_options(c, suppress=True)
+
+
+def _add_demos(sub: Any) -> None:
+    c = sub.add_parser("demos", help="record demonstrations of a domain's teachers")
+    c.add_argument("domain", metavar="DOMAIN")
+    c.add_argument(
+        "--teachers",
+        default="all",
+        metavar="all|best|NAME",
+        help="which teachers play (default: all)",
+    )
+    c.add_argument(
+        "--episodes",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="episodes per teacher (default: the domain's default)",
+    )
+    c.add_argument(
+        "-o", "--output", required=True, metavar="FILE", help="the .csv or .parquet file to write"
+    )
+    c.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="K=V",
+        help="a domain parameter; V is read as a TOML value (repeatable)",
+    )
+    c.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed (the same recording as runs of this seed; default 0)",
+    )
+    _global_options(c, suppress=True)
+
+
+def _add_select(sub: Any) -> None:
+    c = sub.add_parser("select", help="run a feature selector on a demonstrations file")
+    c.add_argument("demos", metavar="DEMOS", help="a .csv or .parquet demonstrations file")
+    c.add_argument("--selector", required=True, metavar="NAME")
+    c.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="K=V",
+        help="a selector parameter; V is read as a TOML value (repeatable)",
+    )
+    c.add_argument(
+        "--domain",
+        metavar="D",
+        help="the domain to check the file against (default: the one it records)",
+    )
+    _filter_options(c)
+    c.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed for a selector's random_state (default 0)",
+    )
+    c.add_argument("--json", action="store_true", help="print JSON")
+    _global_options(c, suppress=True)
+
+
+def _add_compare(sub: Any) -> None:
+    c = sub.add_parser("compare", help="run a suite (default: the paper suite, quick)")
+    c.add_argument(
+        "suite",
+        nargs="?",
+        default="paper",
+        metavar="SUITE",
+        help="a suite name or .toml file (default: paper)",
+    )
+    c.add_argument("--domain", metavar="D", help="only the suite's experiments on domain D")
+    c.add_argument(
+        "--demos", type=_names, metavar="all|best|first:K|FILE", help="demo sets, comma-separated"
+    )
+    c.add_argument("--selectors", type=_names, metavar="a,b", help="selectors (a grid)")
+    c.add_argument("--solvers", type=_names, metavar="x,y", help="solvers (a grid)")
+    c.add_argument("--seeds", type=_positive_int, metavar="N", help="seeds 0..N-1")
+    c.add_argument("--scale", choices=("quick", "full"), default="quick")
+    c.add_argument(
+        "-o",
+        "--output",
+        default=DEFAULT_OUTPUT,
+        metavar="DIR",
+        help=f"output folder (default: ./{DEFAULT_OUTPUT}/)",
+    )
+    ex = c.add_mutually_exclusive_group()
+    ex.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: one per CPU core; 1 runs in this process)",
+    )
+    ex.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler, tcp://host:8786")
+    c.add_argument(
+        "--timeout", type=_positive_float, metavar="S", help="seconds per run (overrides the suite)"
+    )
+    _filter_options(c)
+    c.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="K=V",
+        dest="settings",
+        help="override a setting: budget.episodes=5000, evaluation.every=20, "
+        "selector.tol_step=0.01, solver.alpha=0.2, domain.max_steps=300, "
+        "demo_episodes=10 (repeatable; V is read as TOML)",
+    )
+    _global_options(c, suppress=True)
+
+
+def _add_describe(sub: Any) -> None:
+    c = sub.add_parser("describe", help="show a plugin's parameters (a domain's features)")
+    c.add_argument("kind", choices=KINDS, metavar="KIND", help=", ".join(KINDS))
+    c.add_argument("name", metavar="NAME")
+    c.add_argument("--json", action="store_true", help="print JSON")
+    _global_options(c, suppress=True)
+
+
+def _add_report(sub: Any) -> None:
+    c = sub.add_parser("report", help="write the report of an output folder")
+    c.add_argument("dir", metavar="DIR")
+    c.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        help="where to write (default: DIR/report.html, or stdout for md/csv/json)",
+    )
+    c.add_argument(
+        "--format",
+        choices=FORMATS,
+        default=None,
+        help="html, md, csv or json (default: from FILE's extension, else html)",
+    )
+    _global_options(c, suppress=True)
+
+
+def _filter_options(c: argparse.ArgumentParser) -> None:
+    c.add_argument(
+        "--keep",
+        choices=("successful", "all"),
+        default=None,
+        help="which episodes of the demonstrations to keep (default: successful "
+        "where the domain measures success, else all)",
+    )
+    c.add_argument(
+        "--keep-idle",
+        action="store_false",
+        dest="drop_idle",
+        default=None,
+        help="keep redundant idle samples (default: drop them)",
+    )
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def _names(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
+    return names
