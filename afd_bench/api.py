@@ -15,12 +15,15 @@ same code: the command line is a thin layer over it.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from afd_bench.compare import CompareSummary, compare
+from afd_bench.dask_client import check_workers, connect
 from afd_bench.grid import expand, settings_from_assignments
+from afd_bench.lock import FolderLock
 from afd_bench.reports import write_html
 from afd_bench.reports.tables import runs_table
 from afd_bench.store import Store
@@ -55,6 +58,10 @@ def run_grid(
     dask: Any = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
     report: bool = True,
+    in_process: bool | None = None,
+    retry_failed: bool = False,
+    max_memory: int | float | str | None = None,
+    command: str = "run_grid",
 ) -> CompareSummary:
     """Run a grid into ``output`` and (by default) write ``output/report.html``.
 
@@ -62,7 +69,9 @@ def run_grid(
         suite: a suite name (``"paper"``) or a TOML file.
         scale: the suite's scale (``"quick"`` or ``"full"``).
         output: the results folder; finished runs there are reused while their identity
-            holds (``afd_bench.provenance``), stale ones recomputed.
+            holds (``afd_bench.provenance``), stale ones recomputed.  The grid holds the
+            folder's lock (``afd_bench.lock``): while it runs, another ``run_grid`` or
+            ``compare`` on the folder raises ``StoreError`` (exit code 2) naming it.
         domain: only the suite's experiments on this domain (``--domain``).
         demos: demo sets (``--demos``): names or files, a list or comma-separated.
         selectors: a grid of selectors (``--selectors``), a list or comma-separated.
@@ -73,11 +82,21 @@ def run_grid(
         drop_idle: False keeps redundant idle samples.
         settings: further overrides, as ``--set`` takes them: ``["budget.episodes=500",
             "selector.tol=0.01"]`` or ``{"budget.episodes": 500}``.
-        jobs: local worker processes (1: this process).
+        jobs: local worker processes (1: this process, unless ``in_process=False``).
         dask: a Dask scheduler address or ``distributed.Client`` (overrides ``jobs``).
         progress: called with progress events (``afd_bench.compare``), first
             ``{"event": "grid", "suite", "scale", "output", "title", "runs"}``.
         report: write the HTML report when the grid is done.
+        in_process: run in this process (jobs=1 only). The default for ``jobs=1`` here, so
+            plugins registered only in this session (a notebook, a script's ``__main__``)
+            work and progress shows episodes; False runs in a worker process the time limit,
+            memory bound and a crash cannot take this process down with (``afd-bench
+            compare --jobs 1`` does).
+        retry_failed: run the failed and timed-out runs stored before again (by default they
+            are finished, with a reason, and kept).
+        max_memory: a worker's memory bound, ``"2G"``, ``"500M"`` or bytes (default: the
+            machine's memory over the workers); a run over it is stored ``failed``.
+        command: how the folder's lock names its holder (``afd-bench compare`` from the CLI).
 
     Returns:
         The ``CompareSummary`` (``exit_code`` 1 when a run failed or timed out).
@@ -104,23 +123,54 @@ def run_grid(
     title = f"afd-bench: {loaded.name} suite ({scale})" + (f", {domain}" if domain else "")
     out = Path(output)
     emit = progress or (lambda event: None)
-    with Store(out) as store:
-        store.set_meta("last_compare", {"suite": loaded.name, "scale": scale, "title": title})
-        emit(
-            {
-                "event": "grid",
-                "suite": loaded.name,
-                "scale": scale,
-                "output": str(out),
-                "title": title,
-                "runs": len(specs),
-            }
-        )
-        summary = compare(specs, store, jobs=jobs, dask=dask, progress=progress)
-        results = [r for r in (store.get(s.run_id) for s in specs) if r is not None]
-    if report:
-        summary.report_path = write_html(results, out / "report.html", title=title)
+    client, own = (None, False) if dask is None else connect(dask)
+    try:
+        if client is not None:
+            check_workers(client, specs)  # before any file is written
+        # one writer per folder, for the whole grid and its report (afd_bench.lock)
+        with FolderLock(out, command=command) as lock:
+            if lock.took_over():
+                _notify(progress, str(lock.took_over()))
+            with Store(out) as store:
+                store.set_meta(
+                    "last_compare", {"suite": loaded.name, "scale": scale, "title": title}
+                )
+                store.set_meta("last_grid", [s.to_json() for s in specs])
+                emit(
+                    {
+                        "event": "grid",
+                        "suite": loaded.name,
+                        "scale": scale,
+                        "output": str(out),
+                        "title": title,
+                        "runs": len(specs),
+                    }
+                )
+                summary = compare(
+                    specs,
+                    store,
+                    jobs=jobs,
+                    dask=client,
+                    progress=progress,
+                    in_process=in_process,
+                    retry_failed=retry_failed,
+                    max_memory=max_memory,
+                )
+                results = [r for r in (store.get(s.run_id) for s in specs) if r is not None]
+            if report:
+                summary.report_path = write_html(results, out / "report.html", title=title)
+    finally:
+        if own and client is not None:
+            client.close()
     return summary
+
+
+def _notify(progress: Callable[[dict[str, Any]], None] | None, message: str) -> None:
+    """A warning for the user: a ``warning`` progress event, else a Python warning."""
+    if progress is not None:
+        progress({"event": "warning", "message": message})
+    else:
+        warnings.warn(message, UserWarning, stacklevel=3)
 
 
 def load_results(folder: str | Path, status: str | None = None) -> Any:

@@ -1,19 +1,26 @@
 """Run a grid of runs into a results store, with an executor; resume; progress; Ctrl-C.
 
-``compare(specs, store)`` skips the runs already stored with status ``ok`` under their
-current identity (``plan``: failed, timed-out and stale runs are tried again), runs the
-others and commits each result from this, the coordinating, process as soon as it
-finishes.  Executors:
+``compare(specs, store)`` skips the runs already stored under their current identity
+(``plan``): ``ok`` ones, and failed and timed-out ones, which are finished with a reason
+(``retry_failed=True`` runs them again; a timed-out run is also run again under a longer
+time limit); stale runs are recomputed.  It runs the others and commits each result from
+this, the coordinating, process as soon as it finishes.  Executors
+(``afd_bench.executors``):
 
-- in-process (``jobs=1``): progress reports each run's episodes;
-- local processes (``jobs=N``): a ``ProcessPoolExecutor`` with the ``spawn`` start method;
-  workers ignore Ctrl-C, so only the coordinator handles it;
-- Dask distributed (``dask="tcp://scheduler:8786"`` or a ``distributed.Client``): workers
-  need afd_bench and the same plugins installed.
+- in-process (``jobs=1``, the Python API's default, or ``in_process=True``): progress reports
+  each run's episodes, and plugins registered only in this process work; nothing can stop a
+  run that hangs or takes the process down;
+- local worker processes (``jobs=N``; ``jobs=1, in_process=False``, the command line's
+  ``--jobs 1``): processes this one owns, one run at a time each; a run is killed at its time
+  limit (a few seconds after it) or over ``max_memory`` and stored ``timeout``/``failed``; a
+  worker that dies fails only its run and is replaced; workers die with the coordinator;
+- Dask distributed (``dask="tcp://scheduler:8786"`` or a ``distributed.Client``): each task
+  runs its spec in a child process with the same limits; workers need afd_bench and the same
+  plugins installed.
 
 A run's numbers depend only on its spec (``afd_bench.experiment``), so every executor gives
 the same results.  On Ctrl-C the finished runs stay in the store, the workers are stopped and
-``CompareInterrupted`` (exit code 130) says how to resume.
+``CompareInterrupted`` (exit code 130) says how to resume; SIGTERM is handled as Ctrl-C.
 
 Progress events are dicts passed to ``progress`` (``afd_bench.progress.ProgressPrinter``
 shows them); events and keys may be added, so ignore the ones you do not know:
@@ -22,7 +29,8 @@ shows them); events and keys may be added, so ignore the ones you do not know:
 - ``{"event": "run_start", "spec", "in_flight"}``: a run was handed to a worker (for local
   processes, seen at the next poll; for Dask, approximated from the tasks the scheduler sent
   to each worker, up to its threads); ``in_flight`` lists the runs started and not finished;
-- ``{"event": "episodes", "spec", "episodes", "budget", "steps", "metric"}``: in-process only;
+- ``{"event": "episodes", "spec", "episodes", "budget", "steps", "metric"}``: in-process, and
+  from local workers (at most every 0.5 s per run);
 - ``{"event": "tick", "in_flight", "elapsed", "workers"}``: about every ``executors.TICK_SECONDS``
   (1 s) while runs are in flight, also between finished runs (in-process: between episodes);
   ``elapsed`` is seconds since the executor started, ``workers`` the number of runs it can
@@ -41,8 +49,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from afd_bench.errors import AfdBenchError, InputError
-from afd_bench.executors import WorkersDied, run_dask, run_processes, run_serial
+from afd_bench.errors import AfdBenchError, InputError, WorkersDied
+from afd_bench.executors import run_dask, run_processes, run_serial, sigterm_as_interrupt
+from afd_bench.executors.workers import memory_limit_mb
 from afd_bench.grid import expand
 from afd_bench.provenance import Identities
 from afd_bench.records import RunResult, RunSpec
@@ -74,6 +83,8 @@ class CompareSummary:
     store_path: Path | None = None
     stale: int = 0
     report_path: Path | None = None
+    #: failed or timed-out runs kept from before (not run again without ``retry_failed``)
+    kept_failed: int = 0
 
     @property
     def ok(self) -> bool:
@@ -97,6 +108,11 @@ class CompareSummary:
         ]
         for spec, status, error in self.failures:
             out.append(f"  {status}: {describe(spec)} (run {spec.run_id}): {error}")
+        if self.kept_failed:
+            out.append(
+                f"  {self.kept_failed} failed or timed-out runs kept from before; "
+                "--retry-failed (retry_failed=True) runs them again"
+            )
         return out
 
 
@@ -140,16 +156,26 @@ def compare(
     jobs: int = 1,
     dask: Any = None,
     progress: Progress | None = None,
+    in_process: bool | None = None,
+    retry_failed: bool = False,
+    max_memory: int | float | str | None = None,
 ) -> CompareSummary:
-    """Run the runs of ``specs`` not yet stored as ``ok``, committing each as it finishes.
+    """Run the runs of ``specs`` not yet finished in ``store``, committing each as it ends.
 
     Args:
         specs: the grid (e.g. from ``expand``); duplicates (same run id) run once.
         store: a ``Store`` or an output folder.
-        jobs: 1 runs in this process; N > 1 uses N local worker processes.
+        jobs: local worker processes (1: see ``in_process``).
         dask: a Dask scheduler address (``"tcp://host:8786"``) or a ``distributed.Client``;
             overrides ``jobs``.
         progress: called with progress events (see the module docstring).
+        in_process: run in this process (needs ``jobs=1``); by default, when ``jobs`` is 1.
+            False runs even one job in a worker process, which a time limit, the memory
+            bound and a crash cannot take this process down with.
+        retry_failed: run the failed and timed-out runs stored before again.
+        max_memory: the bound on a worker's resident memory (bytes, or ``"2G"``, ``"500M"``;
+            default: the machine's memory over the workers); a run over it is stored
+            ``failed``.  Not applied in-process.
 
     Returns:
         The summary; ``summary.exit_code`` is 1 when a run failed or timed out.
@@ -159,20 +185,43 @@ def compare(
     """
     if jobs < 1:
         raise InputError(f"jobs must be at least 1, got {jobs}")
+    if in_process and (jobs > 1 or dask is not None):
+        raise InputError("in_process runs one run at a time here: use jobs=1 and no dask")
+    if max_memory is not None:
+        memory_limit_mb(max_memory, jobs)  # a bad size fails before any run
+    serial = in_process if in_process is not None else (jobs == 1 and dask is None)
+    how = _How(jobs, dask, serial, retry_failed, max_memory)
     db = store if isinstance(store, Store) else Store(store)
     try:
-        return _compare(list({s.run_id: s for s in specs}.values()), db, jobs, dask, progress)
+        with sigterm_as_interrupt():
+            return _compare(list({s.run_id: s for s in specs}.values()), db, how, progress)
     finally:
         if db is not store:
             db.close()
 
 
+@dataclass(frozen=True)
+class _How:
+    """How ``compare`` runs the grid (its keyword arguments)."""
+
+    jobs: int
+    dask: Any
+    serial: bool
+    retry_failed: bool
+    max_memory: int | float | str | None
+
+
 def _compare(
-    specs: list[RunSpec], store: Store, jobs: int, dask: Any, progress: Progress | None
+    specs: list[RunSpec], store: Store, how: _How, progress: Progress | None
 ) -> CompareSummary:
     emit = progress or (lambda event: None)
-    todo, stale = plan(specs, store)
+    todo, stale = plan(specs, store, how.retry_failed)
     skipped = len(specs) - len(todo)
+    statuses = store.statuses()
+    todo_ids = {s.run_id for s in todo}
+    kept_failed = sum(
+        1 for s in specs if s.run_id not in todo_ids and statuses.get(s.run_id) != "ok"
+    )
     emit(
         {
             "event": "start",
@@ -187,12 +236,12 @@ def _compare(
     try:
         if not todo:
             pass
-        elif dask is not None:
-            results = run_dask(todo, dask, emit)
-        elif jobs > 1 and len(todo) > 1:
-            results = run_processes(todo, min(jobs, len(todo)), emit)
-        else:
+        elif how.dask is not None:
+            results = run_dask(todo, how.dask, emit, how.max_memory)
+        elif how.serial:
             results = run_serial(todo, emit)
+        else:
+            results = run_processes(todo, min(how.jobs, len(todo)), emit, how.max_memory)
         for result, started, ended in results:
             store.put(result, started, ended)
             done += 1
@@ -221,27 +270,46 @@ def _compare(
         close = getattr(results, "close", None)
         if close is not None:
             close()  # stops the workers when the loop did not run to the end
-    return _summary(specs, store, skipped, done, stale)
+    summary = _summary(specs, store, skipped, done, stale)
+    summary.kept_failed = kept_failed
+    return summary
 
 
-def plan(specs: Sequence[RunSpec], store: Store) -> tuple[list[RunSpec], int]:
+def plan(
+    specs: Sequence[RunSpec], store: Store, retry_failed: bool = False
+) -> tuple[list[RunSpec], int]:
     """The runs still to do, and how many of them are stale.
 
-    A run is done when it is stored ``ok`` under its current identity
-    (``afd_bench.provenance``); one stored ``ok`` under another identity -- its demos file,
-    a default, a plugin's version or a domain's data version changed -- is stale and is
-    recomputed (the store keeps the old row among the superseded ones).
+    A run is done when it is stored under its current identity (``afd_bench.provenance``)
+    as ``ok``, or as ``failed`` or ``timeout`` (finished, with a reason) unless
+    ``retry_failed`` -- a timed-out run is run again when ``spec.timeout`` is now longer (or
+    none).  One stored under another identity -- its demos file, a default, a plugin's
+    version or a domain's data version changed -- is recomputed; an ``ok`` one is counted
+    stale (the store keeps the old row among the superseded ones).
     """
     stored = store.identities()
     ids = Identities()
     todo, stale = [], 0
     for spec in specs:
         status, identity = stored.get(spec.run_id, (None, None))
-        if status == "ok" and identity == ids.of(spec):
+        if identity == ids.of(spec) and (
+            status == "ok" or (not retry_failed and _finished_failure(store, spec, status))
+        ):
             continue
         stale += status == "ok"
         todo.append(spec)
     return todo, stale
+
+
+def _finished_failure(store: Store, spec: RunSpec, status: str | None) -> bool:
+    """A failed run, or one that timed out under a time limit no shorter than ``spec``'s."""
+    if status == "failed":
+        return True
+    if status != "timeout":
+        return False
+    before = store.get(spec.run_id)
+    limit = None if before is None else before.spec.timeout
+    return limit is not None and spec.timeout is not None and spec.timeout <= limit
 
 
 def _summary(

@@ -58,6 +58,10 @@ class StoreError(AfdBenchError):
     """The results database cannot be used (another schema version, not a database, ...)."""
 
 
+class StoreRefused(StoreError, InputError):
+    """A results folder the user must fix first: read-only, damaged, in use (exit code 2)."""
+
+
 class WorkersDied(AfdBenchError):
     """A worker process died (killed, out of memory, could not start): the pool is gone."""
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import tomllib
 from collections.abc import Iterable, Mapping
-from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -24,9 +23,13 @@ from afd_bench.experiment import check_demo_set, demos_needed
 from afd_bench.plugins import accepted_parameters, build, resolve
 from afd_bench.provenance import looks_like_file
 from afd_bench.records import RunSpec
-from afd_bench.solvers.base import Budget, EvalSettings
+from afd_bench.settings_check import (
+    check_budget,
+    check_evaluation,
+    check_grid_size,
+    check_settings,
+)
 from afd_bench.suites import SETTINGS, TABLES, Suite, check_keys
-from afd_bench.validation import is_integer, is_number
 
 #: what ``expand``'s overrides may hold: filters, the settings, and plugin parameters
 #: (``selector_params``/``solver_params`` apply to every plugin of the grid that takes them)
@@ -106,18 +109,6 @@ def _merge(layers: Iterable[Mapping[str, Any]], keys: Iterable[str]) -> dict[str
             else:
                 out[key] = value
     return out
-
-
-def _seeds(value: Any, where: str) -> list[int]:
-    if isinstance(value, bool):
-        raise SpecError(f"{where}: seeds must be a count or a list of integers, got {value!r}")
-    if isinstance(value, int):
-        if value < 1:
-            raise SpecError(f"{where}: seeds must be at least 1, got {value}")
-        return list(range(value))
-    if isinstance(value, list) and value and all(is_integer(s) for s in value):
-        return list(dict.fromkeys(value))
-    raise SpecError(f"{where}: seeds must be a count or a list of integers, got {value!r}")
 
 
 def _demo_sets(value: Any, where: str) -> list[str]:
@@ -264,8 +255,11 @@ def expand(
                 **settings.get("solver_params", {}),
                 **sol_over.for_plugin(method["solver"]),
             }
-            for demos in _demo_sets(settings.get("demos", "all"), mwhere):
-                for seed in _seeds(settings.get("seeds", 1), mwhere):
+            checked = check_settings(settings, mwhere)
+            demo_sets = _demo_sets(settings.get("demos", "all"), mwhere)
+            check_grid_size(len(specs) + len(demo_sets) * len(checked["seeds"]))
+            for demos in demo_sets:
+                for seed in checked["seeds"]:
                     specs.append(
                         RunSpec(
                             domain=exp["domain"],
@@ -273,15 +267,15 @@ def expand(
                             solver=method["solver"],
                             seed=seed,
                             demos=demos,
-                            demo_episodes=settings.get("demo_episodes"),
-                            domain_params=dict(settings.get("domain_params", {})),
+                            demo_episodes=checked["demo_episodes"],
+                            domain_params=dict(checked["domain_params"]),
                             selector_params=dict(selector_params),
                             solver_params=dict(solver_params),
-                            budget=dict(settings.get("budget", {})),
-                            evaluation=dict(settings.get("evaluation", {})),
+                            budget=dict(checked["budget"]),
+                            evaluation=dict(checked["evaluation"]),
                             scale=scale,
-                            timeout=_timeout(settings.get("timeout"), mwhere),
-                            max_table_entries=int(settings.get("max_table_entries", 2_000_000)),
+                            timeout=checked["timeout"],
+                            max_table_entries=checked["max_table_entries"],
                             label=method["label"],
                             experiment=name,
                             keep=keep,
@@ -292,14 +286,6 @@ def expand(
     sol_over.check_all_used()
     check_specs(specs)
     return list({s.run_id: s for s in specs}.values())
-
-
-def _timeout(value: Any, where: str) -> float | None:
-    if value is None:
-        return None
-    if not is_number(value) or value <= 0:
-        raise SpecError(f"{where}: timeout must be a positive number of seconds, got {value!r}")
-    return float(value)
 
 
 def _with_file_domain(overrides: dict[str, Any]) -> dict[str, Any]:
@@ -373,9 +359,9 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
     """Fail early, before any run starts, on anything that would fail every run of a spec.
 
     Each distinct domain, selector and solver (with its parameters) is built once through
-    ``plugins.build``, as are ``Budget`` and ``EvalSettings``; each demonstrations file is
-    read once per domain, bound to it and filtered, and each named demo set is checked
-    against the domain's teachers.
+    ``plugins.build`` and the ``budget`` and ``evaluation`` settings are checked; each
+    demonstrations file is read once per domain, bound to it and filtered, and each named
+    demo set is checked against the domain's teachers.
     """
     built: dict[str, Any] = {}
     demo_sets: set[str] = set()
@@ -391,17 +377,8 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
             if key not in built:
                 built[key] = _built(kind, name, params, where)
             parts[kind] = built[key]
-        for cls, values, label in (
-            (Budget, spec.budget, "budget"),
-            (EvalSettings, spec.evaluation, "evaluation"),
-        ):
-            known = [f.name for f in fields(cls)]
-            for key in values:
-                if key not in known:
-                    raise SpecError(
-                        f"{where}: unknown {label} setting {key!r}"
-                        f"{did_you_mean(key, known)} Allowed: {', '.join(known)}."
-                    )
+        check_budget(spec.budget, where)
+        check_evaluation(spec.evaluation, where)
         needed = demos_needed(spec, parts["solver"])
         dkey = _key(spec.domain, spec.domain_params, spec.demos, spec.keep, spec.drop_idle, needed)
         if dkey in demo_sets:

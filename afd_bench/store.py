@@ -19,18 +19,29 @@ The database runs in WAL mode.  Its ``afd_bench_schema`` table records the schem
 a version 1 database (from before identities) is upgraded in place, its rows stale until
 recomputed; opening a folder whose database has another version, or a file that is not an
 afd-bench results database, raises a ``StoreError`` that says so instead of touching it.
+Creating (or upgrading) the schema and checking it happen in one ``BEGIN IMMEDIATE``
+transaction, so simultaneous openers of a fresh folder all succeed.
+
+A writer (``Store(DIR)``, as ``compare`` opens it) refuses, with exit code 2 and nothing
+changed, a database the user cannot write (file or folder mode) and a damaged one
+(``PRAGMA quick_check``, or a stored row whose JSON does not parse); a reader
+(``Store(DIR, create=False)``: ``report``, ``status``, ``load_results``) opens a read-only
+database read-only, and a damaged page or row it meets is the same ``StoreError``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import sqlite3
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from afd_bench.errors import InputError, StoreError
+from afd_bench.errors import InputError, StoreError, StoreRefused
 from afd_bench.records import RunResult, RunSpec, jsonable
 from afd_bench.version import __version__
 
@@ -91,6 +102,8 @@ _COLUMNS = (
     "error, spec, metrics, selected_features, selector_trace, curve, info, provenance, "
     "started_at, finished_at, identity"
 )
+_NAMES = [c.strip() for c in _COLUMNS.split(",")]
+_JSON_COLUMNS = "spec metrics selected_features selector_trace curve info provenance".split()
 
 
 def now() -> str:
@@ -114,12 +127,17 @@ class Store:
             file itself.
         create: create the folder and the database when they do not exist (default); with
             ``False`` a missing database is an ``InputError``.
+        write: open for writing (default: ``create``).  A writer refuses a database it
+            cannot write or that ``PRAGMA quick_check`` or a stored row's JSON shows damaged
+            (``StoreError``, exit code 2, nothing changed); a reader opens a database the
+            user cannot write (file or folder mode) read-only.
 
     Use it as a context manager, or call ``close()``.
     """
 
-    def __init__(self, path: str | Path, create: bool = True):
+    def __init__(self, path: str | Path, create: bool = True, *, write: bool | None = None):
         self.path = database_path(path)
+        self.write = create if write is None else write
         exists = self.path.exists() and self.path.stat().st_size > 0
         if not exists and not create:
             raise InputError(
@@ -128,68 +146,149 @@ class Store:
                 f"{self.path.parent}' first"
             )
         if not exists:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise refused(f"{self.path.parent}: cannot create it ({exc.strerror})") from None
+        self.readonly = not os.access(self.path.parent, os.W_OK) or (
+            self.path.exists() and not os.access(self.path, os.W_OK)
+        )
+        if self.readonly and self.write:
+            raise refused(
+                f"{self.path}: the results database is read-only for you (file or folder "
+                "mode); make it writable (chmod u+w) or choose another output folder"
+            )
         try:
-            self._conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+            self._conn = self._connect()
         except sqlite3.Error as exc:
             raise StoreError(f"{self.path}: cannot open the results database: {exc}") from None
         try:
-            self._open(exists)
+            self._open()
         except BaseException:
             self._conn.close()
             raise
 
-    def _open(self, exists: bool) -> None:
+    def _connect(self) -> sqlite3.Connection:
+        if not self.readonly:
+            return sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+        # read-only WAL needs -wal/-shm files, which it would create (and leave, read-only);
+        # without a -wal file nothing is pending: the file alone is the whole database
+        wal = self.path.with_name(self.path.name + "-wal").exists()
+        mode = "mode=ro" if wal else "immutable=1"
+        uri = f"{self.path.resolve().as_uri()}?{mode}"
+        return sqlite3.connect(uri, uri=True, timeout=30.0, isolation_level=None)
+
+    def _tables(self) -> set[str]:
+        rows = self._conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+        return {r[0] for r in rows}
+
+    def _open(self) -> None:
         conn = self._conn
         try:
-            tables = {
-                r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
-            }
+            tables = self._tables()
         except sqlite3.DatabaseError as exc:
-            raise StoreError(
+            if "unable to open" in str(exc):
+                raise refused(f"{self.path}: cannot open the results database ({exc})") from None
+            if "not a database" not in str(exc):
+                raise self._damaged(exc) from None
+            raise refused(
                 f"{self.path}: not an afd-bench results database ({exc}); "
                 "move it away or choose another output folder"
             ) from None
-        if exists and "afd_bench_schema" not in tables:
-            raise StoreError(
-                f"{self.path}: this SQLite database is not an afd-bench results "
-                "database; move it away or choose another output folder"
-            )
         try:
-            conn.execute("PRAGMA journal_mode=WAL")
-            conn.execute("PRAGMA synchronous=NORMAL")
-            if "afd_bench_schema" not in tables:
+            if self.write:
+                self._check(tables)
+            if not self.readonly:
+                self._wal()
+                conn.execute("PRAGMA synchronous=NORMAL")
+            row = self._schema(tables)
+            if not self.readonly and (row is None or row[0] != SCHEMA_VERSION):
+                # created or upgraded in one transaction that re-reads the schema inside it:
+                # of simultaneous openers of a fresh folder, one creates and the rest see it
                 with self._transaction():
-                    for statement in _SCHEMA.split(";"):
-                        if statement.strip():
-                            conn.execute(statement)
-                    conn.execute(
-                        "INSERT INTO afd_bench_schema VALUES (?, ?, ?)",
-                        (SCHEMA_VERSION, now(), f"afd-bench {__version__}"),
-                    )
-            row = conn.execute("SELECT version, created_by FROM afd_bench_schema").fetchone()
-            if row is not None and row[0] == 1:
-                with self._transaction():
-                    for statement in _MIGRATE_1.split(";"):
-                        if statement.strip():
-                            conn.execute(statement)
-                    conn.execute("UPDATE afd_bench_schema SET version = ?", (SCHEMA_VERSION,))
-                row = conn.execute("SELECT version, created_by FROM afd_bench_schema").fetchone()
+                    tables = self._tables()
+                    row = self._schema(tables)
+                    if row is None:
+                        _script(conn, _SCHEMA)
+                        conn.execute(
+                            "INSERT INTO afd_bench_schema VALUES (?, ?, ?)",
+                            (SCHEMA_VERSION, now(), f"afd-bench {__version__}"),
+                        )
+                    elif row[0] == 1:
+                        _script(conn, _MIGRATE_1)
+                        conn.execute("UPDATE afd_bench_schema SET version = ?", (SCHEMA_VERSION,))
+                    row = conn.execute(
+                        "SELECT version, created_by FROM afd_bench_schema"
+                    ).fetchone()
         except sqlite3.DatabaseError as exc:
-            raise StoreError(
-                f"{self.path}: damaged results database ({exc}); "
-                "move it away or choose another output folder"
-            ) from None
+            raise self._damaged(exc) from None
         if row is None or row[0] != SCHEMA_VERSION:
-            found = "no version" if row is None else f"schema version {row[0]} ({row[1]})"
+            found = (
+                "no version"
+                if row is None or row[0] is None
+                else f"schema version {row[0]} ({row[1]})"
+            )
             raise StoreError(
                 f"{self.path}: results database has {found}; this afd-bench "
                 f"reads schema version {SCHEMA_VERSION}. Use another output "
                 "folder, or the afd-bench version that wrote it"
             )
 
+    def _wal(self) -> None:
+        """WAL mode; switching to it may be refused at once (not waited) while others open."""
+        for attempt in range(600):
+            try:
+                if self._conn.execute("PRAGMA journal_mode").fetchone()[0] != "wal":
+                    self._conn.execute("PRAGMA journal_mode=WAL")
+                return
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) or attempt == 599:
+                    raise
+                time.sleep(0.05)
+
+    def _schema(self, tables: set[str]) -> tuple[Any, ...] | None:
+        """The schema row, None for an empty database; a foreign database is refused."""
+        if "afd_bench_schema" in tables:
+            row = self._conn.execute("SELECT version, created_by FROM afd_bench_schema")
+            return tuple(row.fetchone() or (None, None))
+        if tables:
+            raise refused(
+                f"{self.path}: this SQLite database is not an afd-bench results "
+                "database; move it away or choose another output folder"
+            )
+        if self.readonly:
+            raise InputError(f"{self.path.parent}: no afd-bench results here (empty database)")
+        return None
+
+    def _check(self, tables: set[str]) -> None:
+        """Refuse to write into a damaged database: SQLite's quick check, then rows' JSON."""
+        problems = [r[0] for r in self._conn.execute("PRAGMA quick_check(5)")]
+        if problems != ["ok"]:
+            raise self._damaged("; ".join(problems))
+        if "runs" in tables:
+            names = ", ".join(["run_id", *_JSON_COLUMNS])
+            for run_id, *texts in self._conn.execute(f"SELECT {names} FROM runs"):
+                for name, text in zip(_JSON_COLUMNS, texts, strict=True):
+                    self._column(run_id, name, text)
+
+    def _damaged(self, problem: object) -> StoreError:
+        problem = str(problem).split(" with text ")[0]  # SQLite may quote a whole column
+        problem = problem if len(problem) <= 160 else problem[:157] + "..."
+        return refused(
+            f"{self.path}: damaged results database ({problem}); afd-bench will not write "
+            "into it: move it away (or restore a backup) and run again, or choose another "
+            "output folder"
+        )
+
     def _transaction(self) -> _Transaction:
         return _Transaction(self._conn)
+
+    def _writing(self) -> _Transaction:
+        """The transaction of a write; a read-only store refuses (exit code 2)."""
+        if self.readonly or not self.write:
+            how = "read-only for you" if self.readonly else "opened for reading"
+            raise refused(f"{self.path}: the results database is {how}; nothing was written")
+        return _Transaction(self._conn, self._damaged)
 
     # -- writing ---------------------------------------------------------------------------
     def put(
@@ -222,7 +321,7 @@ class Store:
             finished_at or now(),
             (result.provenance or {}).get("identity"),
         )
-        with self._transaction():
+        with self._writing():
             # a finished result made under another identity is kept, not overwritten
             self._conn.execute(
                 f"INSERT INTO superseded SELECT {_COLUMNS}, ? FROM runs WHERE run_id = ? "
@@ -236,43 +335,42 @@ class Store:
 
     def set_meta(self, key: str, value: Any) -> None:
         """Record a JSON value about the whole folder (e.g. the suite that produced it)."""
-        with self._transaction():
+        with self._writing():
             self._conn.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, _dumps(value)))
 
     # -- reading ---------------------------------------------------------------------------
+    def _rows(self, sql: str, args: tuple[Any, ...] = ()) -> list[Any]:
+        """The rows of a query; a damaged page is a ``StoreError`` (exit code 2)."""
+        try:
+            return self._conn.execute(sql, args).fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(exc) from None
+
     def meta(self) -> dict[str, Any]:
         """Everything recorded with ``set_meta``."""
-        return {k: json.loads(v) for k, v in self._conn.execute("SELECT key, value FROM meta")}
+        return {k: self._json(v, f"meta {k!r}") for k, v in self._rows("SELECT * FROM meta")}
 
     def get(self, run_id: str) -> Any:
         """The stored ``RunResult`` with id ``run_id``, or None."""
-        cur = self._conn.execute(f"SELECT {_COLUMNS} FROM runs WHERE run_id = ?", (run_id,))
-        row = cur.fetchone()
-        return None if row is None else self._result(row)
+        rows = self._rows(f"SELECT {_COLUMNS} FROM runs WHERE run_id = ?", (run_id,))
+        return self._result(rows[0]) if rows else None
 
     def finished_ids(self) -> set[str]:
         """Ids of the runs stored with status ``ok`` (``compare`` skips those still current)."""
-        return {r[0] for r in self._conn.execute("SELECT run_id FROM runs WHERE status = 'ok'")}
+        return {r[0] for r in self._rows("SELECT run_id FROM runs WHERE status = 'ok'")}
 
     def identities(self) -> dict[str, tuple[str, str | None]]:
         """``(status, identity)`` of every stored run, by run id (identity None: unknown)."""
-        return {
-            r[0]: (r[1], r[2])
-            for r in self._conn.execute("SELECT run_id, status, identity FROM runs")
-        }
+        return {r[0]: (r[1], r[2]) for r in self._rows("SELECT run_id, status, identity FROM runs")}
 
     def superseded(self) -> list[Any]:
         """Results replaced by a recomputation under another identity, oldest first."""
-        return [
-            self._result(r[:-1])
-            for r in self._conn.execute(
-                f"SELECT {_COLUMNS}, superseded_at FROM superseded ORDER BY rowid"
-            )
-        ]
+        query = f"SELECT {_COLUMNS}, superseded_at FROM superseded ORDER BY rowid"
+        return [self._result(r[:-1]) for r in self._rows(query)]
 
     def statuses(self) -> dict[str, str]:
         """Status of every stored run, by run id."""
-        return dict(self._conn.execute("SELECT run_id, status FROM runs"))
+        return dict(self._rows("SELECT run_id, status FROM runs"))
 
     def results(self, status: str | None = None) -> list[Any]:
         """Stored results (all, or those with ``status``), in the order they were stored."""
@@ -282,26 +380,45 @@ class Store:
         args: tuple[Any, ...] = ()
         if status is not None:
             query, args = query + " WHERE status = ?", (status,)
-        return [self._result(r) for r in self._conn.execute(query + " ORDER BY rowid", args)]
+        return [self._result(r) for r in self._rows(query + " ORDER BY rowid", args)]
 
     def timestamps(self, run_id: str) -> tuple[str | None, str | None]:
         """When the stored run ``run_id`` started and finished (ISO 8601, UTC)."""
-        row = self._conn.execute(
-            "SELECT started_at, finished_at FROM runs WHERE run_id = ?", (run_id,)
-        ).fetchone()
-        return (None, None) if row is None else (row[0], row[1])
+        rows = self._rows("SELECT started_at, finished_at FROM runs WHERE run_id = ?", (run_id,))
+        return (rows[0][0], rows[0][1]) if rows else (None, None)
+
+    def last_finished(self) -> str | None:
+        """When the latest stored run finished (ISO 8601, UTC), or None."""
+        return self._rows("SELECT max(finished_at) FROM runs")[0][0]
 
     def __len__(self) -> int:
-        return int(self._conn.execute("SELECT count(*) FROM runs").fetchone()[0])
+        return int(self._rows("SELECT count(*) FROM runs")[0][0])
 
     def __iter__(self) -> Iterator[Any]:
         return iter(self.results())
 
-    def _result(self, row: tuple[Any, ...]) -> Any:
-        names = [c.strip() for c in _COLUMNS.split(",")]
-        r = dict(zip(names, row, strict=True))
+    def _json(self, text: Any, where: str) -> Any:
         try:
-            spec = RunSpec.from_json(json.loads(r["spec"]))
+            return json.loads(text)
+        except (TypeError, ValueError) as exc:
+            raise self._damaged(f"{where} is not JSON: {exc}") from None
+
+    def _loads(self, row: tuple[Any, ...]) -> dict[str, Any]:
+        """A row of ``runs`` by column, its JSON columns decoded."""
+        r = dict(zip(_NAMES, row, strict=True))
+        for name in _JSON_COLUMNS:
+            r[name] = self._column(r["run_id"], name, r[name])
+        return r
+
+    def _column(self, run_id: str, name: str, text: Any) -> Any:
+        if text is None and name == "selector_trace":
+            return None
+        return self._json(text, f"run {run_id}'s {name}")
+
+    def _result(self, row: tuple[Any, ...]) -> Any:
+        r = self._loads(row)
+        try:
+            spec = RunSpec.from_json(r["spec"])
         except TypeError as exc:
             raise StoreError(
                 f"{self.path}: run {r['run_id']} has a spec this afd-bench cannot read ({exc})"
@@ -310,14 +427,12 @@ class Store:
             spec=spec,
             status=r["status"],
             error=r["error"],
-            metrics=json.loads(r["metrics"]),
-            selected_features=json.loads(r["selected_features"]),
-            selector_trace=(
-                None if r["selector_trace"] is None else json.loads(r["selector_trace"])
-            ),
-            curve=json.loads(r["curve"]),
-            info=json.loads(r["info"]),
-            provenance=json.loads(r["provenance"]),
+            metrics=r["metrics"],
+            selected_features=r["selected_features"],
+            selector_trace=r["selector_trace"],
+            curve=r["curve"],
+            info=r["info"],
+            provenance=r["provenance"],
         )
 
     # -- life cycle ------------------------------------------------------------------------
@@ -336,10 +451,15 @@ class Store:
 
 
 class _Transaction:
-    """``BEGIN IMMEDIATE`` ... ``COMMIT``, or ``ROLLBACK`` on any exception (Ctrl-C too)."""
+    """``BEGIN IMMEDIATE`` ... ``COMMIT``, or ``ROLLBACK`` on any exception (Ctrl-C too).
 
-    def __init__(self, conn: sqlite3.Connection):
-        self.conn = conn
+    With ``damaged``, an SQLite error (a damaged page, ...) becomes the error it returns.
+    """
+
+    def __init__(
+        self, conn: sqlite3.Connection, damaged: Callable[[object], Exception] | None = None
+    ):
+        self.conn, self.damaged = conn, damaged
 
     def __enter__(self) -> sqlite3.Connection:
         self.conn.execute("BEGIN IMMEDIATE")
@@ -348,8 +468,26 @@ class _Transaction:
     def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
         if exc_type is None:
             self.conn.execute("COMMIT")
-        else:
+            return
+        with contextlib.suppress(sqlite3.Error):
             self.conn.execute("ROLLBACK")
+        if self.damaged is not None and isinstance(exc, sqlite3.DatabaseError):
+            raise self.damaged(exc) from None
+
+
+def refused(message: str) -> StoreRefused:
+    """A ``StoreRefused`` (exit code 2): a folder the user must fix first (bad input).
+
+    Read-only, damaged, not a results database, in use by another ``compare``; another
+    schema version stays exit 1 (use the afd-bench version that wrote it).
+    """
+    return StoreRefused(message)
+
+
+def _script(conn: sqlite3.Connection, script: str) -> None:
+    for statement in script.split(";"):
+        if statement.strip():
+            conn.execute(statement)
 
 
 def _dumps(obj: Any) -> str:

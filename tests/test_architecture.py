@@ -25,7 +25,10 @@ LAYERS = [
     ("environments, data and learners", {"domains", "demos", "trees", "abstraction"}),
     ("plugin kinds", {"selectors", "solvers", "evaluation"}),
     ("one run, suites", {"provenance", "experiment", "suites"}),
-    ("grids of runs", {"grid", "store", "executors", "compare"}),
+    (
+        "grids of runs",
+        {"grid", "settings_check", "dask_client", "store", "lock", "executors", "compare"},
+    ),
     ("outputs", {"reports", "describe", "progress", "api"}),
     ("entry points", {"cli", "__main__", "testing"}),
 ]

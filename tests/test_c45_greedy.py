@@ -196,7 +196,9 @@ def test_deterministic_and_random_state_shuffles_folds():
         {"split_alpha": None, "max_depth": 4},
     ],
 )
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize(
+    "seed", [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow)]
+)
 def test_fast_path_equals_plain_algorithm(params, seed):
     X, y, episodes = random_data(n=400, p=8, key=(1, 4, 6), seed=seed)
     with warnings.catch_warnings(record=True) as fast_warned:

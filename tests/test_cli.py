@@ -214,7 +214,7 @@ solver_params = { fail = true }
 def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
     out_dir = tmp_path / "out"
     code, out, err = run_cli(
-        capsys, "compare", "--jobs", "1", failing_suite(tmp_path), "-o", out_dir
+        capsys, "compare", "--in-process", failing_suite(tmp_path), "-o", out_dir
     )
     assert code == 1
     assert "8 runs: 6 ok, 2 failed" in out
@@ -229,9 +229,14 @@ def test_compare_failure_resume_and_report(toy_plugin, tmp_path, capsys):
         assert len(store.results(status="ok")) == 6
     calls = len(conftest.LEARN_CALLS)
     assert calls == 6  # 2 AfD + 2 RL + 2 broken
-    # Resume: only the failed runs are tried again.
+    # Resume: the failed runs are finished, with a reason; --retry-failed tries them again.
     code, out, err = run_cli(
-        capsys, "compare", "--jobs", "1", failing_suite(tmp_path), "-o", out_dir
+        capsys, "compare", "--in-process", failing_suite(tmp_path), "-o", out_dir
+    )
+    assert code == 1 and "(0 run now, 8 already done)" in out and "--retry-failed" in out
+    assert len(conftest.LEARN_CALLS) == calls
+    code, out, err = run_cli(
+        capsys, "compare", "--in-process", "--retry-failed", failing_suite(tmp_path), "-o", out_dir
     )
     assert code == 1 and "(2 run now, 6 already done)" in out
     assert len(conftest.LEARN_CALLS) == calls + 2
@@ -313,17 +318,17 @@ def test_recorded_warnings_are_distinct_first_lines_and_capped():
 def test_interrupted_compare_resumes(toy_plugin, toy_suite, tmp_path, capsys):
     out_dir = tmp_path / "out"
     conftest.INTERRUPT_AT[0] = 2  # Ctrl-C during the second run
-    code, out, err = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--in-process", toy_suite, "-o", out_dir)
     assert code == 130
     assert "afd-bench: interrupted; 1 runs saved; run the same command again to resume" in err
     assert "Traceback" not in err
     with Store(out_dir) as store:
         assert len(store) == 1
     conftest.INTERRUPT_AT[0] = None
-    code, out, err = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--in-process", toy_suite, "-o", out_dir)
     assert code == 0 and "6 runs: 6 ok (5 run now, 1 already done)" in out
     assert len(conftest.LEARN_CALLS) == 2 + 3
-    code, out, err = run_cli(capsys, "compare", "--jobs", "1", toy_suite, "-o", out_dir)
+    code, out, err = run_cli(capsys, "compare", "--in-process", toy_suite, "-o", out_dir)
     assert code == 0 and "(0 run now, 6 already done)" in out
     assert len(conftest.LEARN_CALLS) == 5
 

@@ -209,7 +209,13 @@ def test_failures_are_stored_and_rerun(toy_plugin, tmp_path):
         err = store.get(bad_selector.run_id).error
         assert "RuntimeError: toy-pick failed on purpose" in err and "Traceback" in err
     calls = len(conftest.LEARN_CALLS)
+    # Failed runs are finished, with a reason: a rerun keeps them ...
     again = compare([*specs, bad_solver, bad_selector], tmp_path)
+    assert (again.ran, again.skipped, again.kept_failed) == (0, 5, 2)
+    assert any("--retry-failed" in line for line in again.lines())
+    assert len(conftest.LEARN_CALLS) == calls
+    # ... and retry_failed runs them again.
+    again = compare([*specs, bad_solver, bad_selector], tmp_path, retry_failed=True)
     assert (again.ran, again.skipped) == (2, 3)
     assert len(conftest.LEARN_CALLS) == calls + 1  # the bad selector fails before learning
 

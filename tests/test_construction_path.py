@@ -34,7 +34,7 @@ FAST = [
     "--set",
     "evaluation.final_episodes=2",
 ]
-FAST_SETTINGS = [a for a in FAST if a != "--set"]
+FAST_SETTINGS = FAST[1::2]  # the values after each --set
 
 
 def run_cli(capsys, *argv):
@@ -140,8 +140,7 @@ def test_compare_suite_and_api_take_every_prefix_form(toy_plugin, tmp_path, caps
         "toy-q:0.2",
         "--seeds",
         "1",
-        "--jobs",
-        "1",
+        "--in-process",
         *FAST,
         "-o",
         tmp_path / "cli-gym",
@@ -160,8 +159,7 @@ def test_compare_suite_and_api_take_every_prefix_form(toy_plugin, tmp_path, caps
         "toy-q:0.2",
         "--seeds",
         "1",
-        "--jobs",
-        "1",
+        "--in-process",
         *FAST,
         "--set",
         "selector.k=1",
@@ -195,7 +193,7 @@ def test_compare_suite_and_api_take_every_prefix_form(toy_plugin, tmp_path, caps
         solver = "toy-q"
         """)
     )
-    code, _, err = run_cli(capsys, "compare", suite, "--jobs", "1", "-o", tmp_path / "suite")
+    code, _, err = run_cli(capsys, "compare", suite, "--in-process", "-o", tmp_path / "suite")
     assert code == 0, err
     runs = json_runs(capsys, tmp_path / "suite")
     assert sorted(r["domain"] for r in runs) == ["gym:FrozenLake-v1", "toy-line:5"]
@@ -273,8 +271,8 @@ def test_selectors_written_to_scikit_learns_fit_signature_run(
         "toy-q",
         "--seeds",
         "1",
-        "--jobs",
-        "1",
+        "--in-process",
+        "--in-process",  # SEEN is filled in this process
         *FAST,
         "-o",
         tmp_path / "out",

@@ -89,8 +89,7 @@ def test_compare_with_a_file_runs_only_on_the_files_domain(toy_plugin, tmp_path,
         "toy-q",
         "--seeds",
         "1",
-        "--jobs",
-        "1",
+        "--in-process",
         *FAST,
         "-o",
         tmp_path / "out",
@@ -226,7 +225,7 @@ def test_suite_demos_paths_are_relative_to_the_suite_file(
         """)
     )
     monkeypatch.chdir(tmp_path)
-    code, _, err = run_cli(capsys, "compare", "study/suite.toml", "--jobs", "1", "-o", "out")
+    code, _, err = run_cli(capsys, "compare", "study/suite.toml", "--in-process", "-o", "out")
     assert code == 0, err
     [run] = json_runs(capsys, "out")
     assert run["status"] == "ok" and run["demos"] == str((folder / "mine.csv").resolve())
@@ -268,8 +267,7 @@ def test_success_filter_is_a_visible_setting(toy_plugin, tmp_path, capsys):
             "toy-q",
             "--seeds",
             "1",
-            "--jobs",
-            "1",
+            "--in-process",
             "--keep",
             keep,
             *FAST,

@@ -10,9 +10,11 @@
     afd-bench select DEMOS --selector NAME [--param k=v ...] [--domain D]
                      [--keep successful|all] [--keep-idle] [--json]
     afd-bench compare [SUITE] [--domain D --demos ... --selectors a,b --solvers x,y --seeds N]
-                      [--scale quick|full] [-o DIR] [--jobs N | --dask ADDRESS] [--timeout S]
+                      [--scale quick|full] [-o DIR] [--timeout S] [--max-memory SIZE]
+                      [--jobs N | --in-process | --dask ADDRESS|local[:N]] [--retry-failed]
                       [--keep successful|all] [--keep-idle] [--set KEY=VALUE ...]
     afd-bench report DIR [-o FILE] [--format html|md|csv|json]
+    afd-bench status DIR [--json]
 
 Every NAME goes through one construction path (``afd_bench.plugins.build``): registered
 names and ``prefix:argument`` forms (``gym:Taxi-v4``, ``sklearn:<dotted.path>``,
@@ -54,8 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command is None:
             raise UsageError(
-                "a command is required: list, describe, demos, select, compare or "
-                "report (see 'afd-bench --help')"
+                "a command is required: list, describe, demos, select, compare, "
+                "report or status (see 'afd-bench --help')"
             )
         return COMMANDS[args.command](args)
     except AfdBenchError as exc:

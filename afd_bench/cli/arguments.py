@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import math
+import re
 from typing import Any
 
 from afd_bench.errors import InputError
 from afd_bench.plugins import DISABLE_ENV, KINDS
+from afd_bench.settings_check import MAX_SEEDS
 from afd_bench.version import __version__
 
 DEFAULT_OUTPUT = "afd-results"
@@ -54,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_compare(sub)
     _add_describe(sub)
     _add_report(sub)
+    _add_status(sub)
     return p
 
 
@@ -142,7 +146,9 @@ def _add_compare(sub: Any) -> None:
     )
     c.add_argument("--selectors", type=_names, metavar="a,b", help="selectors (a grid)")
     c.add_argument("--solvers", type=_names, metavar="x,y", help="solvers (a grid)")
-    c.add_argument("--seeds", type=_positive_int, metavar="N", help="seeds 0..N-1")
+    c.add_argument(
+        "--seeds", type=_seed_count, metavar="N", help=f"seeds 0..N-1 (at most {MAX_SEEDS:,})"
+    )
     c.add_argument("--scale", choices=("quick", "full"), default="quick")
     c.add_argument(
         "-o",
@@ -157,11 +163,38 @@ def _add_compare(sub: Any) -> None:
         type=_positive_int,
         default=None,
         metavar="N",
-        help="local worker processes (default: one per CPU core; 1 runs in this process)",
+        help="local worker processes (default: one per CPU core); each run in a worker is "
+        "stopped at its time limit or memory bound, and a crash fails only its run",
     )
     ex.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler, tcp://host:8786")
     c.add_argument(
+        "--in-process",
+        action="store_true",
+        help="run one run at a time in this process (no worker: nothing stops a run "
+        "that hangs or crashes it)",
+    )
+    c.add_argument(
         "--timeout", type=_positive_float, metavar="S", help="seconds per run (overrides the suite)"
+    )
+
+    def size(text: str) -> str:
+        if not re.fullmatch(r"\s*\d+(\.\d*)?\s*[KMGT]?(I?B)?\s*", text, re.IGNORECASE):
+            raise argparse.ArgumentTypeError(f"expected a size like 2G or 500M, got {text!r}")
+        if not float(re.sub(r"[^\d.]", "", text)) > 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+        return text
+
+    c.add_argument(
+        "--max-memory",
+        type=size,
+        metavar="SIZE",
+        help="memory bound per run, e.g. 2G or 500M (default: the machine's memory over "
+        "the workers); a run over it is stored as failed",
+    )
+    c.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="run the failed and timed-out runs stored before again (by default they are kept)",
     )
     _filter_options(c)
     c.add_argument(
@@ -203,6 +236,15 @@ def _add_report(sub: Any) -> None:
     _global_options(c, suppress=True)
 
 
+def _add_status(sub: Any) -> None:
+    c = sub.add_parser(
+        "status", help="what an output folder holds: the last grid's runs, who is writing"
+    )
+    c.add_argument("dir", metavar="DIR")
+    c.add_argument("--json", action="store_true", help="print JSON")
+    _global_options(c, suppress=True)
+
+
 def _filter_options(c: argparse.ArgumentParser) -> None:
     c.add_argument(
         "--keep",
@@ -226,7 +268,7 @@ def _positive_int(text: str) -> int:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
     return value
 
 
@@ -235,8 +277,15 @@ def _positive_float(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    if not math.isfinite(value) or not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a positive, finite number, got {text!r}")
+    return value
+
+
+def _seed_count(text: str) -> int:
+    value = _positive_int(text)
+    if value > MAX_SEEDS:
+        raise argparse.ArgumentTypeError(f"at most {MAX_SEEDS:,} seeds, got {text}")
     return value
 
 

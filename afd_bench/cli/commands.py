@@ -72,8 +72,14 @@ def cmd_demos(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise InputError(f"{out}: unknown file type; use .csv or .parquet")
+    _check_output_file(out)
     params = _parse_params(args.param)
-    env = build("domain", args.domain, params)
+    try:
+        env = build("domain", args.domain, params)
+    except InputError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"bad parameters for domain {args.domain!r}: {exc}") from None
     names = [t.name for t in env.teachers()]
     if not names:
         raise InputError(f"domain {args.domain!r} has no teachers to record")
@@ -106,6 +112,21 @@ def cmd_demos(args: argparse.Namespace) -> int:
         f"teacher{'s' if len(keep) != 1 else ''} ({shown})"
     )
     return 0
+
+
+def _check_output_file(path: Path) -> None:
+    """Refuse, before any work, an output file that cannot be written: one clear line."""
+    folder = path.parent
+    if path.is_dir():
+        raise InputError(f"{path} is a directory; give a file name to write")
+    if not folder.exists():
+        raise InputError(f"cannot write {path}: the folder {folder} does not exist")
+    if not folder.is_dir():
+        raise InputError(f"cannot write {path}: {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write {path}: no permission to write into {folder}")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise InputError(f"cannot write {path}: the file is read-only")
 
 
 # -- select -----------------------------------------------------------------------------------
@@ -201,7 +222,10 @@ def cmd_select(args: argparse.Namespace) -> int:
 # -- compare ----------------------------------------------------------------------------------
 def cmd_compare(args: argparse.Namespace) -> int:
     # lazy: start-up time (`afd-bench --version` should not load the stack)
-    from afd_bench.api import run_grid
+    from afd_bench.lock import check_free
+
+    check_free(args.output)  # a folder in use is refused before the stack loads
+    from afd_bench.api import run_grid  # lazy: start-up time (as above)
 
     _plugins()
     printer = ProgressPrinter(sys.stderr)
@@ -213,6 +237,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 f"{event['output']}",
                 file=sys.stderr,
             )
+        elif event["event"] == "warning":
+            print(f"afd-bench: warning: {event['message']}", file=sys.stderr)
         else:
             printer(event)
 
@@ -230,9 +256,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
             keep=args.keep,
             drop_idle=args.drop_idle,
             settings=args.settings,
-            jobs=args.jobs or _default_jobs(),
+            jobs=args.jobs or (1 if args.in_process else _default_jobs()),
             dask=args.dask,
             progress=progress,
+            in_process=args.in_process,  # else --jobs 1 too runs in a killable worker
+            retry_failed=args.retry_failed,
+            max_memory=args.max_memory,
+            command="afd-bench compare",
         )
     for line in summary.lines():
         print(line)
@@ -270,11 +300,14 @@ def cmd_report(args: argparse.Namespace) -> int:
             raise InputError(
                 f"cannot tell the format of {args.output!r}; give --format ({', '.join(FORMATS)})"
             )
+    if args.output:
+        _check_output_file(Path(args.output))
     with Store(folder, create=False) as store:
         results = store.results()
         title = store.meta().get("last_compare", {}).get("title", f"afd-bench: {folder}")
     if fmt == "html":
         path = Path(args.output) if args.output else folder / "report.html"
+        _check_output_file(path)
         reports.write_html(results, path, title=title)
         print(f"wrote {path} ({len(results)} runs)")
         return 0
@@ -287,6 +320,83 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- status -----------------------------------------------------------------------------------
+GRID_COUNTS = ("done", "failed", "timeout", "stale", "missing")
+
+
+def folder_status(folder: Path) -> dict[str, Any]:
+    """What ``afd-bench status`` shows: the last grid's counts, stored counts, lock, activity."""
+    # lazy: start-up time (`afd-bench --version` should not load the stack)
+    from afd_bench.lock import holder
+    from afd_bench.provenance import Identities
+    from afd_bench.records import RunSpec
+
+    with Store(folder, create=False) as store:
+        meta, stored, last = store.meta(), store.identities(), store.last_finished()
+        path = store.path
+    kept = [status for status, _ in stored.values()]
+    info: dict[str, Any] = {
+        "folder": str(folder),
+        "database": str(path),
+        "grid": None,
+        "stored": {"runs": len(kept), **{s: kept.count(s) for s in ("ok", "failed", "timeout")}},
+        "lock": holder(folder),
+        "last_activity": last,
+    }
+    if isinstance(meta.get("last_grid"), list):
+        ids, counts = Identities(), dict.fromkeys(GRID_COUNTS, 0)
+        for item in meta["last_grid"]:
+            try:
+                spec = RunSpec.from_json(item)
+            except (TypeError, AttributeError) as exc:
+                raise InputError(f"{path}: its recorded grid cannot be read ({exc})") from None
+            status, identity = stored.get(spec.run_id, ("missing", None))
+            if status == "ok":
+                status = "done" if identity == ids.of(spec) else "stale"
+            counts[status] += 1
+        last_compare = meta.get("last_compare") or {}
+        info["grid"] = {
+            "suite": last_compare.get("suite"),
+            "scale": last_compare.get("scale"),
+            "runs": len(meta["last_grid"]),
+            **counts,
+        }
+    return info
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    # lazy: start-up time (`afd-bench --version` should not load the stack)
+    from afd_bench.lock import describe
+
+    _plugins()
+    info = folder_status(Path(args.dir))
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    grid, stored, lock = info["grid"], info["stored"], info["lock"]
+    if grid is None:
+        print(f"{info['folder']}: no grid recorded")
+    else:
+        counts = ", ".join(f"{grid[k]} {k}" for k in GRID_COUNTS)
+        print(
+            f"{info['folder']}: last grid ({grid['suite']} suite, {grid['scale']}): "
+            f"{grid['runs']} runs: {counts}"
+        )
+    print(
+        f"stored: {stored['runs']} runs ({stored['ok']} ok, {stored['failed']} failed, "
+        f"{stored['timeout']} timeout)"
+    )
+    if lock is None:
+        print("in use: no")
+    elif lock["held"]:
+        gone = "" if lock["alive"] else "; that process is gone, a child of it holds the lock"
+        print(f"in use: yes, by {describe(lock)}{gone}")
+    else:
+        print(f"in use: no; the last holder, {describe(lock)}, died without releasing it")
+    print(f"last activity: {info['last_activity'] or 'none'}")
+    return 0
+
+
 COMMANDS = {
     "list": cmd_list,
     "demos": cmd_demos,
@@ -294,4 +404,5 @@ COMMANDS = {
     "compare": cmd_compare,
     "describe": cmd_describe,
     "report": cmd_report,
+    "status": cmd_status,
 }

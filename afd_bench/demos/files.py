@@ -6,6 +6,7 @@ and the column, and changes nothing on disk.
 
 from __future__ import annotations
 
+import csv
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,6 +19,9 @@ import pyarrow.parquet as pq
 from afd_bench.demos.table import META_PREFIX, OPTIONAL, PARQUET_KEY, REQUIRED, Demonstrations
 from afd_bench.errors import DemonstrationsError
 from afd_bench.validation import is_integer
+
+#: the longest line a CSV file may have (bytes): a header or field beyond it is refused
+MAX_LINE = 4 * 2**20
 
 
 def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
@@ -38,13 +42,17 @@ def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
                 raise DemonstrationsError(
                     path, f"the afd_bench metadata in the Parquet schema is not valid JSON ({exc})"
                 ) from None
+        _check_names(path, [str(n) for n in tbl.column_names])
         return tbl.to_pandas(), _check_meta(path, meta)
     if suffix == ".csv":
+        _check_line_lengths(path)
         try:
             with open(path, encoding="utf-8") as fh:
                 first = fh.readline()
+                header = fh.readline() if first.startswith(META_PREFIX) else first
         except UnicodeDecodeError:
             raise DemonstrationsError(path, "not a text CSV file") from None
+        _check_header(path, header)
         meta = None
         skip = 0
         if first.startswith(META_PREFIX):
@@ -68,6 +76,44 @@ def _read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any] | None]:
             raise DemonstrationsError(path, "not a text CSV file (it is not UTF-8 text)") from None
         return df, meta
     raise DemonstrationsError(path, "unknown file type; use .csv or .parquet")
+
+
+def _check_line_lengths(path: Path) -> None:
+    """Refuse a line (a header, or a single field) over ``MAX_LINE`` bytes before parsing."""
+    try:
+        with open(path, "rb") as fh:
+            for number, line in enumerate(iter(lambda: fh.readline(MAX_LINE + 1), b""), 1):
+                if len(line) > MAX_LINE:
+                    raise DemonstrationsError(
+                        path,
+                        f"line {number} is longer than {MAX_LINE // 2**20} MB; a header or "
+                        "field that large is not demonstrations",
+                    )
+    except OSError as exc:
+        raise DemonstrationsError(path, f"cannot be read ({exc.strerror or exc})") from None
+
+
+def _check_header(path: Path, header: str) -> None:
+    """The CSV header's names as written (pandas would rename a repeated ``F1`` to ``F1.1``)."""
+    if not header.strip():
+        return  # no header: pandas reports the empty file
+    try:
+        names = next(csv.reader([header]))
+    except csv.Error as exc:
+        raise DemonstrationsError(path, f"not valid CSV: the header line: {exc}") from None
+    _check_names(path, names)
+
+
+def _check_names(path: Path, names: Sequence[str]) -> None:
+    seen: set[str] = set()
+    for i, name in enumerate(names):
+        if not name.strip():
+            raise DemonstrationsError(path, f"column {i + 1} of the header has no name")
+        if name in seen:
+            raise DemonstrationsError(
+                path, f"the column name {name!r} appears more than once", column=name
+            )
+        seen.add(name)
 
 
 def _check_meta(path: Path, meta: Any) -> dict[str, Any] | None:
@@ -101,7 +147,12 @@ def _check_meta(path: Path, meta: Any) -> dict[str, Any] | None:
 
 
 def _codes(
-    path: Path, col: pd.Series, name: str, labels: Sequence[str] | None, card: int | None
+    path: Path,
+    col: pd.Series,
+    name: str,
+    labels: Sequence[str] | None,
+    card: int | None,
+    code: bool = True,
 ) -> np.ndarray:
     """Integer codes of a column, with an error naming the first bad row."""
     text = _is_text(col)
@@ -111,7 +162,13 @@ def _codes(
         lookup = {lab: i for i, lab in enumerate(labels)}
         mapped = s.map(lookup)
         values = values.where(values.notna(), mapped)
-    bad = values.isna() | (values != np.floor(values))
+    with np.errstate(invalid="ignore"):
+        bad = (
+            values.isna()
+            | ~np.isfinite(values.astype(float))
+            | (values != np.floor(values))
+            | (values.abs() >= 2.0**63)
+        )
     if bad.any():
         i = int(np.flatnonzero(bad.to_numpy())[0])
         raise DemonstrationsError(
@@ -122,6 +179,15 @@ def _codes(
             column=name,
         )
     ints = values.to_numpy(dtype=np.int64)
+    if code and card is None and (ints < 0).any():
+        i = int(np.flatnonzero(ints < 0)[0])
+        raise DemonstrationsError(
+            path,
+            f"value {col.iloc[i]!r} is negative; codes are 0, 1, 2, ... (and the file records "
+            "no metadata with the feature's values)",
+            row=i + 1,
+            column=name,
+        )
     if card is not None:
         out = (ints < 0) | (ints >= card)
         if out.any():
@@ -181,7 +247,7 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
         actions = [str(a) for a in getattr(domain, "action_names", ())]
     out = pd.DataFrame({"teacher": df["teacher"].astype(str)})
     for c in ("episode", "step"):
-        out[c] = _codes(path, df[c], c, None, None)
+        out[c] = _codes(path, df[c], c, None, None, code=False)
     feats = {}
     for n, card in zip(names, cards, strict=True):
         feats[n] = _codes(path, df[n], n, value_labels.get(n), card)

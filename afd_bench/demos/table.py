@@ -9,6 +9,7 @@ on a first ``# afd-bench: {json}`` line) or Parquet (metadata in the schema).
 
 from __future__ import annotations
 
+import contextlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -220,10 +221,9 @@ class Demonstrations:
                 f"{len(actions)} actions ({_names(actions)})",
                 column="action",
             )
-        table = self.table.loc[
-            :,
-            [*self.table.columns[:3], *want, *[c for c in self.table.columns[3:] if c not in want]],
-        ]
+        lead = [c for c in REQUIRED[:3] if c in self.table]  # teacher, episode, step
+        rest = [c for c in self.table.columns if c not in lead and c not in want]
+        table = self.table.loc[:, [*lead, *want, *rest]]
         return Demonstrations(
             table.reset_index(drop=True),
             tuple(want),
@@ -253,24 +253,35 @@ class Demonstrations:
 
     # -- I/O ---------------------------------------------------------------------------------
     def write(self, path: str | Path) -> Path:
-        """Write CSV or Parquet by the file's extension; the write is atomic."""
+        """Write CSV or Parquet by the file's extension; the write is atomic.
+
+        Nothing is left behind when it fails (a ``DemonstrationsError`` naming the file).
+        """
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp")
         meta = json.dumps(self.metadata())
         suffix = path.suffix.lower()
-        if suffix == ".parquet":
-            tbl = pa.Table.from_pandas(self.table, preserve_index=False)
-            tbl = tbl.replace_schema_metadata(
-                {**(tbl.schema.metadata or {}), PARQUET_KEY: meta.encode()}
-            )
-            pq.write_table(tbl, tmp)
-        elif suffix == ".csv":
-            with open(tmp, "w", newline="") as fh:
-                fh.write(META_PREFIX + meta + "\n")
-                self.table.to_csv(fh, index=False)
-        else:
+        if suffix not in (".parquet", ".csv"):
             raise DemonstrationsError(path, "unknown file type; use .csv or .parquet")
-        tmp.replace(path)
+        if path.is_dir():
+            raise DemonstrationsError(path, "is a directory; give a file name to write")
+        try:
+            if suffix == ".parquet":
+                tbl = pa.Table.from_pandas(self.table, preserve_index=False)
+                tbl = tbl.replace_schema_metadata(
+                    {**(tbl.schema.metadata or {}), PARQUET_KEY: meta.encode()}
+                )
+                pq.write_table(tbl, tmp)
+            else:
+                with open(tmp, "w", newline="") as fh:
+                    fh.write(META_PREFIX + meta + "\n")
+                    self.table.to_csv(fh, index=False)
+            tmp.replace(path)
+        except OSError as exc:
+            raise DemonstrationsError(path, f"cannot be written ({exc.strerror or exc})") from None
+        finally:
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
         return path
 
 

@@ -6,8 +6,10 @@ Rendering is deterministic — a fixed ``svg.hashsalt`` derived from the figure'
 in the metadata, text kept as ``<text>`` elements — and every id inside the SVG is prefixed
 with the figure's key, so several figures can be inlined into one HTML page.  Text is never
 parsed as mathtext (``$`` in a feature name stays a dollar sign); matplotlib escapes text
-(``&``, ``<``, ``>``) when it writes SVG, and :func:`render_svg` refuses output that would
-still carry a ``<script`` element.
+(``&``, ``<``, ``>``) when it writes SVG, so any name shows as text (``<script>`` or
+``javascript:`` in a label included).  :func:`render_svg` still parses its output and refuses
+markup the plots never write (``_check_svg``): script or foreign-object elements, event-handler
+attributes, links other than in-figure ``#id`` references and embedded ``data:image/``.
 
 Plots: learning curves (metric vs episodes or steps, mean with CI band per method; the
 paper's Fig. 3), policy size vs steps (Fig. 4), selected-feature frequency bars, and for
@@ -22,6 +24,7 @@ import io
 import re
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
+from xml.etree import ElementTree
 
 import matplotlib as mpl
 import numpy as np
@@ -98,9 +101,37 @@ def render_svg(
     start = text.find("<svg")
     text = text[start:] if start >= 0 else text
     text = _prefix_ids(text, tag)
-    if re.search(r"<\s*script|<\s*foreignobject|javascript:", text, re.IGNORECASE):
-        raise AfdBenchError("refusing to inline an SVG figure that contains active content")
+    _check_svg(text)
     return text
+
+
+#: elements matplotlib's SVG never contains and a page must not inline
+_ACTIVE = {"script", "foreignobject", "iframe", "object", "embed", "handler", "listener"}
+
+
+def _check_svg(text: str) -> None:
+    """Refuse SVG with active content our plots never write; text content is not looked at.
+
+    Checked on the parsed document, so a label reading ``javascript:`` or ``<script>`` (which
+    matplotlib escapes into text) passes; an element, attribute or link that could run code
+    does not.
+    """
+    try:
+        root = ElementTree.fromstring(text)
+    except ElementTree.ParseError as exc:
+        raise AfdBenchError(
+            f"refusing to inline an SVG figure that is not valid XML ({exc})"
+        ) from None
+    for el in root.iter():
+        tag = str(el.tag).rpartition("}")[2].lower()
+        if tag in _ACTIVE:
+            raise AfdBenchError(f"refusing to inline an SVG figure with a <{tag}> element")
+        for name, value in el.attrib.items():
+            attr = name.rpartition("}")[2].lower()
+            if attr.startswith("on"):
+                raise AfdBenchError(f"refusing to inline an SVG figure with an {attr} attribute")
+            if attr == "href" and not value.startswith(("#", "data:image/")):
+                raise AfdBenchError("refusing to inline an SVG figure that links outside itself")
 
 
 def axes_svg(

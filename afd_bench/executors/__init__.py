@@ -4,18 +4,22 @@ Each executor is an iterator of ``(result, started_at, finished_at)`` as runs fi
 also knows the runs in flight (``_Runs``) and reports them as ``run_start`` and ``tick``
 progress events (see ``afd_bench.compare``):
 
-- in-process (``jobs=1``): progress reports each run's episodes;
-- local processes (``jobs=N``): a ``ProcessPoolExecutor`` with the ``spawn`` start method;
-  workers ignore Ctrl-C, so only the coordinator handles it;
-- Dask distributed (``dask="tcp://scheduler:8786"`` or a ``distributed.Client``): workers
-  need afd_bench and the same plugins installed.
+- in-process (``run_serial``): nothing stops a run that hangs or crashes the process;
+- local worker processes (``run_processes``, also for one job): worker processes this
+  process owns (``afd_bench.executors.workers``), one run at a time each; a run past its
+  time limit or memory bound is killed and stored ``timeout``/``failed``, a worker that dies
+  fails only its run and is replaced, and workers die with the coordinator; workers ignore
+  Ctrl-C, so only the coordinator handles it (SIGTERM too, as Ctrl-C: ``sigterm_as_interrupt``);
+- Dask distributed (``dask="tcp://scheduler:8786"``, ``local[:N]`` or a
+  ``distributed.Client``): each task runs its spec in a child process with the same limits;
+  workers need afd_bench and the same plugins installed.
+
+Every run's peak resident memory is recorded as ``metrics["peak_memory_mb"]``.
 """
 
 from __future__ import annotations
 
 import contextlib
-import importlib
-import multiprocessing
 import os
 import queue
 import signal
@@ -23,15 +27,22 @@ import threading
 import time
 import traceback
 import uuid
-import warnings
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+from types import FrameType
 from typing import Any
 
-from afd_bench.errors import AfdBenchError, InputError, WorkersDied
+from afd_bench.dask_client import connect
+from afd_bench.errors import AfdBenchError
+from afd_bench.executors.workers import (
+    Pool,
+    memory_limit_mb,
+    peak_memory_mb,
+    reset_peak_memory,
+    run_in_child,
+    with_peak,
+)
 from afd_bench.experiment import run
-from afd_bench.plugins import DISABLE_ENV, PluginLoadWarning, extra_plugins, load_plugins
+from afd_bench.plugins import DISABLE_ENV, extra_plugins
 from afd_bench.provenance import provenance
 from afd_bench.records import RunResult, RunSpec
 from afd_bench.store import now
@@ -120,38 +131,10 @@ def _serial(runs: _Runs, todo: list[RunSpec]) -> Iterator[tuple[RunResult, str, 
             runs.tick(1)
 
         started = now()
-        result = run(spec, on_episodes)
+        reset_peak_memory()
+        result = with_peak(run(spec, on_episodes), peak_memory_mb())
         runs.finished(spec)
         yield result, started, now()
-
-
-def run_in_worker(spec: RunSpec, extra: tuple[str, ...] = ()) -> tuple[RunResult, str, str]:
-    """Run one spec in a worker (process pool or Dask); plugins are loaded on first use.
-
-    ``extra`` names plugin modules registered in the coordinator with
-    ``load_plugins(extra=...)``; the worker imports and registers the same.
-    """
-    _ensure_plugins(extra)
-    started = now()
-    return run(spec), started, now()
-
-
-def _ensure_plugins(extra: tuple[str, ...]) -> None:
-    current = tuple(getattr(m, "__name__", "") for m in extra_plugins())
-    if current != tuple(extra):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", PluginLoadWarning)
-            load_plugins(extra=[importlib.import_module(n) for n in extra])
-
-
-def _init_worker(extra: tuple[str, ...], disable: str | None) -> None:
-    """Process-pool initializer: ignore Ctrl-C (the coordinator handles it), load plugins."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if disable is not None:
-        os.environ[DISABLE_ENV] = disable
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PluginLoadWarning)
-        load_plugins(refresh=True, extra=[importlib.import_module(n) for n in extra])
 
 
 def _extra_names() -> tuple[str, ...]:
@@ -192,61 +175,61 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
-def run_processes(todo: list[RunSpec], jobs: int, emit: Progress | None = None) -> _Runs:
-    return _Runs(emit, _processes, todo, jobs)
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """In this block (main thread only), SIGTERM raises ``KeyboardInterrupt``, as Ctrl-C does."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
-def _processes(runs: _Runs, todo: list[RunSpec], jobs: int) -> Iterator[tuple[RunResult, str, str]]:
-    pool = ProcessPoolExecutor(
-        max_workers=jobs,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_init_worker,
-        initargs=(_extra_names(), os.environ.get(DISABLE_ENV)),
-    )
-    clean = False
+def run_processes(
+    todo: list[RunSpec],
+    jobs: int,
+    emit: Progress | None = None,
+    max_memory: int | float | str | None = None,
+) -> _Runs:
+    return _Runs(emit, _processes, todo, jobs, memory_limit_mb(max_memory, jobs))
+
+
+def _processes(
+    runs: _Runs, todo: list[RunSpec], jobs: int, limit_mb: float | None
+) -> Iterator[tuple[RunResult, str, str]]:
+    def on_episodes(spec: RunSpec, info: dict[str, Any]) -> None:
+        runs.started(spec)
+        runs.emit({"event": "episodes", "spec": spec, **info})
+
+    pool = Pool(jobs, _extra_names(), os.environ.get(DISABLE_ENV), limit_mb, on_episodes)
     try:
         with _sigint_ignored():  # workers start with Ctrl-C ignored (inherited)
-            futures = {pool.submit(run_in_worker, spec, _extra_names()): spec for spec in todo}
-        pending = list(futures)  # in submission order
-        while pending:
-            done, _ = wait(pending, timeout=TICK_SECONDS, return_when=FIRST_COMPLETED)
-            for fut in [f for f in pending if f in done]:
-                pending.remove(fut)
-                try:
-                    out = fut.result()
-                except BrokenProcessPool as exc:
-                    # Which run killed its worker is unknown, and the others did not fail:
-                    # keep what finished and let a rerun retry the rest.
-                    raise WorkersDied(
-                        f"a worker process died ({exc}); finished runs are "
-                        "saved; run the same command again to resume"
-                    ) from exc
-                except Exception as exc:
-                    out = (_crashed(futures[fut], exc), now(), now())
-                runs.finished(futures[fut])
-                yield out
-            # A future is "running" once the pool moved it to its call queue, which holds up
-            # to one run more than the workers; the queue is FIFO, so the first ``jobs`` of
-            # them, in submission order, are the runs the workers hold.
-            runs.running([futures[f] for f in pending if f.running() or f.done()][:jobs])
+            pool.submit(todo)
+        runs.running(pool.in_flight)
+        while pool.busy:
+            for result, started, ended in pool.poll(TICK_SECONDS):
+                runs.finished(result.spec)
+                yield result, started, ended
+            runs.running(pool.in_flight)
             runs.tick(jobs)
-        clean = True
     finally:
-        if clean:
-            pool.shutdown(wait=True)
-        else:
-            # Interrupted (or the consumer stopped): stop the workers now instead of waiting
-            # for their runs; ProcessPoolExecutor has no public way to do that before 3.14.
-            processes = list(getattr(pool, "_processes", {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for proc in processes:
-                proc.terminate()
-            for proc in processes:
-                proc.join(timeout=5)
+        pool.close()  # finished, interrupted, or the consumer stopped: end the workers
 
 
-def run_dask(todo: list[RunSpec], dask: Any, emit: Progress | None = None) -> _Runs:
-    return _Runs(emit, _dask_runs, todo, dask)
+def run_dask(
+    todo: list[RunSpec],
+    dask: Any,
+    emit: Progress | None = None,
+    max_memory: int | float | str | None = None,
+) -> _Runs:
+    return _Runs(emit, _dask_runs, todo, dask, max_memory)
 
 
 def _dask_running(
@@ -270,27 +253,21 @@ def _dask_running(
     return [spec for _, spec in sorted(running, key=lambda p: p[0])], sum(threads.values())
 
 
-def _dask_runs(runs: _Runs, todo: list[RunSpec], dask: Any) -> Iterator[tuple[RunResult, str, str]]:
-    try:
-        from distributed import Client  # lazy: optional dependency (the dask extra)
-    except ImportError:
-        raise InputError(
-            "the Dask executor needs the 'distributed' package: pip install 'afd-bench[dask]'"
-        ) from None
-    own = not isinstance(dask, Client)
-    if own:
-        try:
-            client = Client(dask, timeout="20s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"cannot connect to the Dask scheduler at {dask!r}: {exc}") from None
-    else:
-        client = dask
+def _dask_runs(
+    runs: _Runs, todo: list[RunSpec], dask: Any, max_memory: int | float | str | None
+) -> Iterator[tuple[RunResult, str, str]]:
+    client, own = connect(dask)
     futures = []
     try:
         extra, token = _extra_names(), uuid.uuid4().hex[:8]
         futures = [
             client.submit(
-                run_in_worker, spec, extra, pure=False, key=f"afd-run-{spec.run_id}-{token}"
+                run_in_child,
+                spec,
+                extra,
+                max_memory,
+                pure=False,
+                key=f"afd-run-{spec.run_id}-{token}",
             )
             for spec in todo
         ]
