@@ -17,7 +17,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from afd_bench.demos import KEEP, read_demos
+from afd_bench.demos import KEEP, read_demos, recorded_domain
 from afd_bench.errors import InputError, SpecError, UnknownPluginError, did_you_mean
 from afd_bench.experiment import check_demo_set, demos_needed
 from afd_bench.plugins import accepted_parameters, build, resolve
@@ -297,7 +297,7 @@ def _with_file_domain(overrides: dict[str, Any]) -> dict[str, Any]:
         return overrides
     recorded = {}
     for f in files:
-        domain = read_demos(f).domain
+        domain = recorded_domain(f)
         if not domain:
             raise SpecError(
                 f"{f} does not record its domain (no afd-bench metadata); say "

@@ -5,7 +5,7 @@
 domain's teachers play.
 """
 
-from afd_bench.demos.files import read_demos
+from afd_bench.demos.files import read_demos, recorded_domain
 from afd_bench.demos.recording import record_demos
 from afd_bench.demos.table import (
     KEEP,
@@ -28,5 +28,6 @@ __all__ = [
     "default_keep",
     "domain_name",
     "read_demos",
+    "recorded_domain",
     "record_demos",
 ]

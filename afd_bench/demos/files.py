@@ -201,6 +201,28 @@ def _codes(
     return ints
 
 
+def recorded_domain(path: str | Path) -> str:
+    """The domain a demonstrations file records ("" if none), from its metadata alone.
+
+    Only the CSV metadata line or the Parquet schema is read; a file whose metadata cannot
+    be read that way is read whole, so its problem is reported as ``read_demos`` reports it.
+    """
+    p = Path(path)
+    try:
+        if p.suffix.lower() == ".parquet":
+            raw = (pq.read_schema(p).metadata or {}).get(PARQUET_KEY)
+            meta = json.loads(raw) if raw else {}
+        else:
+            with open(p, encoding="utf-8") as fh:
+                first = fh.readline(MAX_LINE + 1)
+            meta = json.loads(first[len(META_PREFIX) :]) if first.startswith(META_PREFIX) else {}
+        if isinstance(meta, dict) and isinstance(meta.get("domain", ""), str):
+            return str(meta.get("domain", ""))
+    except (OSError, ValueError, UnicodeDecodeError):
+        pass
+    return read_demos(p).domain
+
+
 def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
     """Read and validate a demonstrations file (CSV or Parquet).
 
