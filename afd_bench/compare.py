@@ -19,7 +19,9 @@ this, the coordinating, process as soon as it finishes.  Executors
   plugins installed.
 
 A run's numbers depend only on its spec (``afd_bench.experiment``), so every executor gives
-the same results.  On Ctrl-C the finished runs stay in the store, the workers are stopped and
+the same results.  The workers of one comparison share the demonstrations they record in
+the output folder's ``.demos-cache`` (``afd_bench.demos.cache``), so each is recorded once.
+On Ctrl-C the finished runs stay in the store, the workers are stopped and
 ``CompareInterrupted`` (exit code 130) says how to resume; SIGTERM is handled as Ctrl-C.
 
 Progress events are dicts passed to ``progress`` (``afd_bench.progress.ProgressPrinter``
@@ -49,6 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from afd_bench.demos.cache import cache_in
 from afd_bench.errors import AfdBenchError, InputError, WorkersDied
 from afd_bench.executors import run_dask, run_processes, run_serial, sigterm_as_interrupt
 from afd_bench.executors.workers import memory_limit_mb
@@ -57,6 +60,9 @@ from afd_bench.provenance import Identities
 from afd_bench.records import RunResult, RunSpec
 from afd_bench.store import Store
 from afd_bench.suites import Suite, load_suite
+
+#: where, in an output folder, the workers of one comparison share recorded demonstrations
+DEMOS_CACHE = ".demos-cache"
 
 __all__ = [
     "CompareInterrupted",
@@ -233,6 +239,8 @@ def _compare(
     )
     done = 0
     results: Iterator[tuple[RunResult, str, str]] = iter(())
+    recordings = contextlib.ExitStack()
+    recordings.enter_context(cache_in(store.path.parent / DEMOS_CACHE))
     try:
         if not todo:
             pass
@@ -270,6 +278,7 @@ def _compare(
         close = getattr(results, "close", None)
         if close is not None:
             close()  # stops the workers when the loop did not run to the end
+        recordings.close()
     summary = _summary(specs, store, skipped, done, stale)
     summary.kept_failed = kept_failed
     return summary

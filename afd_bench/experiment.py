@@ -10,6 +10,7 @@ one seed sees the same demonstrations.
 from __future__ import annotations
 
 import functools
+import hashlib
 import inspect
 import json
 import time
@@ -22,13 +23,15 @@ from typing import Any
 import numpy as np
 
 from afd_bench.demos import Demonstrations, read_demos, record_demos
+from afd_bench.demos.cache import cached
 from afd_bench.errors import AfdBenchError, RunTimeout, SpecError, did_you_mean
 from afd_bench.plugins import build
-from afd_bench.provenance import looks_like_file, provenance
+from afd_bench.provenance import Identities, looks_like_file, provenance
 from afd_bench.records import RunResult, RunSpec, jsonable
 from afd_bench.seeding import child_seed, integer_seeds
 from afd_bench.solvers.base import Budget, EvalSettings, LearnResult, Task
 from afd_bench.solvers.evaluation import evaluate
+from afd_bench.version import __version__
 
 STREAM_DEMOS, STREAM_SELECTOR, STREAM_SOLVER, STREAM_EVAL, STREAM_FINAL = range(5)
 
@@ -49,7 +52,8 @@ def recorded_demos(
 ) -> Demonstrations:
     """Every teacher of ``domain`` playing ``episodes`` games, as the runs of ``seed`` see it.
 
-    Cached: every method of one seed shares the recording.  Treat the result as read-only.
+    Cached: every method of one seed shares the recording, in this process and, during a
+    ``compare``, on disk for its other workers (``demos.cache``).  Treat it as read-only.
     """
     spec = RunSpec(
         domain=domain, selector="all", solver="teacher", domain_params=json.loads(params_json)
@@ -60,7 +64,14 @@ def recorded_demos(
     if not teachers:
         raise SpecError(f"domain {domain!r} has no teachers; pass a demonstrations file")
     ss = child_seed(np.random.SeedSequence(seed), STREAM_DEMOS)
-    return record_demos(factory, teachers, episodes, ss)
+    key = {
+        "domain": Identities().components(spec)["plugins"]["domain"],
+        "episodes": episodes,
+        "seed": seed,
+        "afd_bench": __version__,
+    }
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
+    return cached(digest[:24], lambda: record_demos(factory, teachers, episodes, ss))
 
 
 def resolve_demos(spec: RunSpec, env: Any) -> Demonstrations | None:

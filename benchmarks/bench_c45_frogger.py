@@ -1,16 +1,18 @@
 """C4.5 against scikit-learn's CART on the real Frogger all-teachers demonstrations.
 
-Usage: ``python benchmarks/bench_c45_frogger.py [--seeds 0,1] [--repeats 3]`` -- 10-fold
-cross-validation grouped by episode on each seed's demo set; prints both accuracies and the
-fit-time ratio (goal: C4.5 within 1 point of CART or better, fit time at most 5x CART's; each
-fold's fastest of ``--repeats`` fits counts).
+Usage: ``python benchmarks/bench_c45_frogger.py [--seeds 0,1] [--repeats 3] [--json PATH]``
+-- 10-fold cross-validation grouped by episode on each seed's demo set; prints both accuracies
+and the fit-time ratio (goal: C4.5 within 1 point of CART or better, fit time at most 5x
+CART's; each fold's fastest of ``--repeats`` fits counts); ``--json PATH`` writes the figures.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 import warnings
+from pathlib import Path
 
 from sklearn.model_selection import GroupKFold
 from sklearn.tree import DecisionTreeClassifier
@@ -43,12 +45,14 @@ def cross_validate(make, X, y, groups, repeats: int = 3) -> tuple[float, float]:
     return hits / len(y), fit
 
 
-def main() -> None:
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0,1")
     ap.add_argument("--repeats", type=int, default=3, help="timed fits per fold (fastest counts)")
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
+    seeds = []
     for seed in (int(s) for s in args.seeds.split(",")):
         spec = RunSpec(domain="frogger", selector="all", solver="mc", seed=seed)
         demos = resolve_demos(spec, _make_factory(spec)())
@@ -61,7 +65,24 @@ def main() -> None:
             f"C4.5 {acc_c45:.4f} ({100 * (acc_c45 - acc_cart):+.2f} points); "
             f"fit time C4.5 / CART = {fit_c45 / fit_cart:.2f}"
         )
+        seeds.append(
+            {
+                "seed": seed,
+                "samples": len(y),
+                "accuracy": {"c45": acc_c45, "cart": acc_cart},
+                "fit_seconds": {"c45": fit_c45, "cart": fit_cart},
+            }
+        )
+    if args.json is not None:
+        figures = {
+            "folds": 10,
+            "repeats": args.repeats,
+            "goals": {"fit_ratio_max": 5.0, "accuracy_points_min": -1.0},
+            "seeds": seeds,
+        }
+        args.json.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

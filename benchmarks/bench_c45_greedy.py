@@ -15,12 +15,15 @@ slipping 5-35% of the time), then times
   path on an N-column table, checking that both choose the same subset.
 
 Usage: ``python benchmarks/bench_c45_greedy.py [--peer-features 40] [--plain-features 0]
-[--n-jobs 2]``.  Every figure says whether it was measured or extrapolated.
+[--n-jobs 2] [--no-peer] [--json PATH]``.  Every figure says whether it was measured or
+extrapolated; ``--no-peer`` skips mlxtend, ``--json PATH`` writes the figures.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import json
 import os
 import platform
 import sys
@@ -117,6 +120,8 @@ def main():
         action="store_true",
         help="skip the full-width one-candidate measurement (10 fits)",
     )
+    ap.add_argument("--no-peer", action="store_true", help="skip mlxtend")
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
     X, y, teacher, episode = make_table()
     n, p = X.shape
@@ -143,6 +148,22 @@ def main():
         f"CV accuracy {sel.scores_[-1]:.3f}, majority {sel.accuracy_majority_:.3f}"
     )
 
+    figures: dict = {
+        "table": {"rows": int(n), "features": int(p), "teachers": int(len(np.unique(teacher)))},
+        "n_jobs": args.n_jobs,
+        "ours": {
+            "seconds": ours,
+            "chosen": chosen,
+            "key_found": chosen == list(KEY),
+            "rounds": len(sel.trace_) - 1,
+            "cv_accuracy": float(sel.scores_[-1]),
+        },
+    }
+    if args.no_peer or importlib.util.find_spec("mlxtend") is None:
+        figures["peer"] = {"status": "skipped" if args.no_peer else "not installed"}
+        print(f"\nmlxtend: {figures['peer']['status']}")
+        _plain(args, X, y, teacher, episode, figures)
+        return _write(args.json, figures)
     width = min(args.peer_features, p)
     Xn, _ = narrow(X, width)
     step = time_peer_step(Xn, y, args.n_jobs)
@@ -168,7 +189,24 @@ def main():
             f"{secs:.0f} s / {ours:.1f} s = {secs / ours:.0f}x"
         )
     print("  (the issue measured 924 s for one mlxtend step at 306 features on its machine)")
+    figures["peer"] = {
+        "status": "measured" if width == p else "extrapolated",
+        "step_width": width,
+        "step_seconds": step,
+        "one_step_seconds": peers,
+    }
+    _plain(args, X, y, teacher, episode, figures)
+    return _write(args.json, figures)
 
+
+def _write(path, figures) -> int:
+    if path is not None:
+        path.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+def _plain(args, X, y, teacher, episode, figures) -> None:
+    """Our plain algorithm against the fast path at ``--plain-features`` columns, if asked."""
     if args.plain_features:
         Xp, cols = narrow(X, args.plain_features)
         t_fast, s_fast = time_ours(Xp, y, teacher, episode, args.n_jobs, fast=True)
@@ -179,7 +217,13 @@ def main():
             f"-> {t_plain / t_fast:.0f}x; same subset: {same} "
             f"({[cols[j] for j in np.flatnonzero(s_fast.get_support())]})"
         )
+        figures["plain"] = {
+            "features": len(cols),
+            "plain_seconds": t_plain,
+            "fast_seconds": t_fast,
+            "same_subset": bool(same),
+        }
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -12,12 +12,14 @@ a fixed rule, and 15% of the labels are replaced by random ones.  Printed:
   ``J48 -C 0.25 -M 2`` (and ``-S``) trained on the first 70% of the rows, its tree size and
   build time, and the share of the remaining rows on which its predictions equal ours.
 
-Run: ``python benchmarks/bench_c45_tree.py [--samples N] [--features F] [--repeats R]``.
+Run: ``python benchmarks/bench_c45_tree.py [--samples N] [--features F] [--repeats R]
+[--no-weka] [--json PATH]``; ``--json PATH`` writes the figures.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
@@ -95,12 +97,14 @@ def run_j48(jar: str, train: Path, test: Path, options: list[str]):
     return np.array(preds), (leaves, size), built
 
 
-def weka_section(X: np.ndarray, y: np.ndarray) -> None:
+def weka_section(X: np.ndarray, y: np.ndarray) -> dict:
+    """Print the J48 comparison; return its figures (``{"status": "not installed"}`` if absent)."""
     jar = weka_jar()
     if jar is None:
         print("WEKA: not installed (set WEKA_JAR to weka.jar); comparison skipped")
-        return
+        return {"status": "not installed"}
     cut = int(0.7 * len(y))
+    figures: dict = {"status": "measured", "held_out_rows": len(y) - cut}
     n_values, n_classes = X.max(axis=0) + 1, int(y.max()) + 1
     with tempfile.TemporaryDirectory() as tmp:
         train = write_arff(Path(tmp) / "train.arff", X[:cut], y[:cut], n_values, n_classes)
@@ -122,13 +126,22 @@ def weka_section(X: np.ndarray, y: np.ndarray) -> None:
                 f"{mine} in {fit:.2f} s | same size: {size == mine}, held-out predictions "
                 f"equal on {100 * agree:.2f}% of {len(y) - cut} rows"
             )
+            figures[label] = {
+                "weka_seconds": built,
+                "ours_seconds": fit,
+                "same_size": bool(size == mine),
+                "agreement": float(agree),
+            }
+    return figures
 
 
-def main() -> None:
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=17_000)
     ap.add_argument("--features", type=int, default=306)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-weka", action="store_true", help="skip the J48 comparison")
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
     X, y = make_data(args.samples, args.features)
     ref = "DecisionTreeClassifier(entropy)"
@@ -171,8 +184,21 @@ def main() -> None:
         f"5-fold accuracy: C45Classifier() {acc['C45Classifier()']:.4f}, CART {acc[ref]:.4f}, "
         f"difference {100 * (acc['C45Classifier()'] - acc[ref]):+.2f} points (goal >= -1)"
     )
-    weka_section(X, y)
+    weka = {"status": "skipped"} if args.no_weka else weka_section(X, y)
+    if args.json is not None:
+        figures = {
+            "samples": args.samples,
+            "features": args.features,
+            "reference": ref,
+            "fit_seconds": fit,
+            "predict_one_seconds": one,
+            "cv_accuracy": acc,
+            "goals": {"fit_ratio_max": 5.0, "accuracy_points_min": -1.0},
+            "weka": weka,
+        }
+        args.json.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,6 +1,6 @@
 """Speed and faithfulness of ``cfs`` / ``cfs-voting`` against WEKA and skfeature.
 
-Run from the repository root:  python benchmarks/bench_cfs.py [--quick]
+Run from the repository root:  python benchmarks/bench_cfs.py [--quick] [--json PATH]
 
 - afd_bench: ``cfs`` on the all-teachers Frogger-size table (17,220 x 306, 5 values) and
   ``cfs-voting`` on its 14 teachers (1,230 samples each); best of 3 runs.
@@ -13,11 +13,13 @@ Run from the repository root:  python benchmarks/bench_cfs.py [--quick]
   (rows x width); at full size its time is extrapolated from its number of SU evaluations
   (counted by replaying its greedy search with our fast SU) times its measured cost per SU.
 The issue's reference figures: WEKA 3.6 1.55 s (cfs) and 6.0 s (14 teachers); skfeature 405 s.
+``--json PATH`` writes the figures (a peer not installed or skipped is ``{"status": ...}``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -207,6 +209,7 @@ def weka_tables(jar, tmp: Path, quick: bool):
                     + ("" if ok else f"  WEKA {w_subset} ours {ours}")
                 )
     print(f"WEKA agreement on synthetic tables: {matches}/{4 * len(cases)}")
+    return matches, 4 * len(cases)
 
 
 def main(argv=None) -> int:
@@ -216,6 +219,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-skfeature", action="store_true")
     ap.add_argument("--sk-rows", type=int, default=None)
     ap.add_argument("--sk-width", type=int, default=None)
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args(argv)
 
     X, y, groups = frogger_like()
@@ -240,32 +244,58 @@ def main(argv=None) -> int:
         f"faster, voting {ISSUE['weka_voting'] / t_vote:.1f}x faster\n"
     )
 
+    figures: dict = {
+        "table": {"rows": int(X.shape[0]), "features": int(X.shape[1]), "label": label},
+        "cfs": {"seconds": t_cfs, "cpu_seconds": c_cfs, "goal_seconds": 0.5},
+        "cfs_voting": {"seconds": t_vote, "cpu_seconds": c_vote, "goal_seconds": 2.0},
+        "teachers": int(len(np.unique(groups))),
+        "issue": ISSUE,
+    }
     jar = None if args.no_weka else weka_jar()
     if args.no_weka:
         print("WEKA: skipped (--no-weka)")
+        figures["weka"] = {"status": "skipped"}
     elif jar is None:
         print("WEKA: not found (needs java and the weka jar, e.g. `apt-get install weka`); skipped")
+        figures["weka"] = {"status": "not installed"}
     else:
         with tempfile.TemporaryDirectory() as tmp:
-            w_cfs, w_vote, _ = weka_section(jar, X, y, groups, ours_cfs, ours_vote, Path(tmp))
+            w_cfs, w_vote, same = weka_section(jar, X, y, groups, ours_cfs, ours_vote, Path(tmp))
             print(
                 f"  same machine, ours vs the WEKA command: cfs {w_cfs / t_cfs:.1f}x, "
                 f"voting {w_vote / t_vote:.1f}x"
             )
-            weka_tables(jar, Path(tmp), args.quick)
+            agreed = weka_tables(jar, Path(tmp), args.quick)
+        figures["weka"] = {
+            "status": "measured",
+            "cfs_seconds": w_cfs,
+            "voting_seconds": w_vote,
+            "same_subsets": bool(same),
+            "synthetic_agreement": list(agreed),
+        }
     print()
     if args.no_skfeature:
         print("skfeature: skipped (--no-skfeature)")
+        figures["skfeature"] = {"status": "skipped"}
     else:
         rows = args.sk_rows or (1000 if args.quick else 2000)
         width = args.sk_width or (16 if args.quick else 25)
         got = skfeature_section(X, y, rows, width, label)
+        figures["skfeature"] = {"status": "not installed"}
         if got:
             print(
                 f"  ours vs skfeature (extrapolated): {got[0] / t_cfs:.0f}x; its subset equals "
                 f"ours: {got[1] == subset_of(ours_cfs)}, its best prefix equals ours: "
                 f"{got[2] == subset_of(ours_cfs)}"
             )
+            figures["skfeature"] = {
+                "status": "extrapolated",
+                "cfs_seconds": got[0],
+                "same_subset": got[1] == subset_of(ours_cfs),
+                "same_best_prefix": got[2] == subset_of(ours_cfs),
+            }
+    if args.json is not None:
+        args.json.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
     return 0
 
 

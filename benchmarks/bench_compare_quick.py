@@ -2,11 +2,13 @@
 
 Usage::
 
-    python benchmarks/bench_compare_quick.py --domain pong --budget 180 --jobs 2
+    python benchmarks/bench_compare_quick.py --domain pong --budget 180 --jobs 2 [--json PATH]
 
 Runs the command-line job in a fresh output folder (so nothing is resumed), as a user
 would, and prints the wall time, the ratio to the budget (the issue's goal: under 3 minutes
 for Pong on 2 cores, under 5 for Frogger) and the runs' status counts from the store.
+``--domain all`` times the whole suite (``python -m benchmarks`` uses it for the paper suite
+at both scales); ``--json PATH`` writes the figures.
 """
 
 from __future__ import annotations
@@ -22,11 +24,13 @@ from pathlib import Path
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--domain", default="pong")
+    ap.add_argument("--domain", default="pong", help="a domain, or all: the whole suite")
     ap.add_argument("--budget", type=float, default=180.0, help="seconds allowed")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--scale", default="quick")
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
+    where = "" if args.domain == "all" else f"--domain {args.domain} "
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "results"
         cmd = [
@@ -34,8 +38,7 @@ def main() -> int:
             "-m",
             "afd_bench",
             "compare",
-            "--domain",
-            args.domain,
+            *where.split(),
             "--scale",
             args.scale,
             "--jobs",
@@ -56,10 +59,7 @@ def main() -> int:
     status: dict[str, int] = {}
     for r in runs:
         status[r["status"]] = status.get(r["status"], 0) + 1
-    print(
-        f"command      : afd-bench compare --domain {args.domain} --scale {args.scale} "
-        f"--jobs {args.jobs}"
-    )
+    print(f"command      : afd-bench compare {where}--scale {args.scale} --jobs {args.jobs}")
     print(f"exit code    : {proc.returncode}")
     print(f"runs         : {status}")
     print(f"wall seconds : {wall:.1f}")
@@ -69,6 +69,20 @@ def main() -> int:
     )
     if proc.returncode != 0:
         print(proc.stderr[-2000:], file=sys.stderr)
+    if args.json is not None:
+        lines = [line for line in proc.stderr.splitlines() if line.strip()]
+        figures = {
+            "domain": args.domain,
+            "scale": args.scale,
+            "jobs": args.jobs,
+            "exit_code": proc.returncode,
+            "error": lines[-1] if proc.returncode != 0 and lines else None,
+            "runs": status,
+            "wall_seconds": wall,
+            "budget_seconds": args.budget,
+            "ratio": wall / args.budget,
+        }
+        args.json.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
     return 0 if proc.returncode == 0 and wall <= args.budget else 1
 
 

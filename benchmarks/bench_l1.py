@@ -1,6 +1,7 @@
 """Speed and faithfulness of the ``l1`` selector against its former scikit-learn saga path.
 
-Run from the repository root:  python benchmarks/bench_l1.py [--seed 0] [--quick]
+Run from the repository root:  python benchmarks/bench_l1.py [--seed 0] [--quick] [--no-peer]
+[--json PATH]
 
 Both run on the Frogger all-teachers demonstrations of one seed, recorded through
 ``resolve_demos`` (about 11,000 samples x 254 cells, 5 actions, 14 teachers):
@@ -13,12 +14,14 @@ Both run on the Frogger all-teachers demonstrations of one seed, recorded throug
 Printed: wall and CPU seconds, their ratio, the chosen C, the kept features and which of the
 key cells are among them, each path (C, CV accuracy, kept count), and both solvers' objective
 at the new solver's chosen C.  ``--quick`` uses the first 3 episodes of each teacher (about
-a fifth of the samples) so that the old path finishes in well under a minute.
+a fifth of the samples) so that the old path finishes in well under a minute; ``--no-peer``
+skips the old path; ``--json PATH`` writes the figures.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 import warnings
@@ -129,10 +132,12 @@ def timed(fn):
     return time.perf_counter() - start, time.process_time() - start_cpu, out
 
 
-def main() -> None:
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="first 3 episodes of each teacher")
+    ap.add_argument("--no-peer", action="store_true", help="skip the old saga path")
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
     env = build("domain", "frogger", {})
     spec = RunSpec(
@@ -156,25 +161,43 @@ def main() -> None:
     new_wall, new_cpu, sel = timed(
         lambda: build("selector", "l1", {}).fit(X, y, groups=groups, episodes=episodes)
     )
-    old_wall, old_cpu, (old_mask, old) = timed(lambda: saga_path_select(X, y, groups, episodes))
+    rows = [("new", new_wall, new_cpu, sel.C_, sel.get_support())]
+    if not args.no_peer:
+        old_wall, old_cpu, (old_mask, old) = timed(lambda: saga_path_select(X, y, groups, episodes))
+        rows.append(("old", old_wall, old_cpu, old["chosen_C"], old_mask))
 
+    figures: dict = {
+        "demos": {"spec": spec.demos, "seed": args.seed, "samples": int(X.shape[0])},
+        "features": int(X.shape[1]),
+    }
     print(f"\n{'':6} {'wall s':>8} {'cpu s':>8} {'chosen C':>10} {'kept':>5}  key cells kept")
-    for label, wall, cpu, C, mask in (
-        ("new", new_wall, new_cpu, sel.C_, sel.get_support()),
-        ("old", old_wall, old_cpu, old["chosen_C"], old_mask),
-    ):
+    for label, wall, cpu, C, mask in rows:
         kept = [names[i] for i in np.flatnonzero(mask)]
         print(
             f"{label:6} {wall:8.1f} {cpu:8.1f} {C:10.5f} {len(kept):5d}  "
             f"{sum(k in kept for k in key)}/{len(key)} {[k for k in key if k in kept]}"
         )
-    print(f"old / new: wall {old_wall / new_wall:.1f}x, cpu {old_cpu / new_cpu:.1f}x")
+        figures[label] = {
+            "wall_seconds": wall,
+            "cpu_seconds": cpu,
+            "C": float(C),
+            "kept": len(kept),
+            "key_kept": sum(k in kept for k in key),
+            "key": len(key),
+        }
+    traces = [("new", sel.trace_)]
+    if not args.no_peer:
+        print(f"old / new: wall {old_wall / new_wall:.1f}x, cpu {old_cpu / new_cpu:.1f}x")
+        traces.append(("old", old))
 
-    for label, trace in (("new", sel.trace_), ("old", old)):
+    for label, trace in traces:
         print(f"\n{label} path (majority accuracy {trace['majority_accuracy']:.4f}):")
         for e in trace["path"]:
             mark = " <- chosen" if e["C"] == trace["chosen_C"] else ""
             print(f"  C={e['C']:.5f}  accuracy={e['accuracy']:.4f}  kept={e['n_kept']}{mark}")
+    if args.no_peer:
+        figures["old"] = {"status": "skipped"}
+        return _write(args.json, figures)
     new_kept = set(np.flatnonzero(sel.get_support()))
     old_kept = set(np.flatnonzero(old_mask))
     print(
@@ -193,7 +216,14 @@ def main() -> None:
             f"{objective(data, sel.C_, sel.coef_.T, sel.intercept_):.3f}, old saga "
             f"{objective(data, sel.C_, entry['coef'].T, entry['intercept']):.3f}"
         )
+    return _write(args.json, figures)
+
+
+def _write(path, figures) -> int:
+    if path is not None:
+        path.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

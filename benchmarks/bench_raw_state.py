@@ -2,7 +2,8 @@
 
 Usage::
 
-    python benchmarks/bench_raw_state.py [--steps 1700000] [--solver q-learning]
+    python benchmarks/bench_raw_state.py [--steps 1700000] [--solver q-learning] [--no-peer]
+                                         [--json PATH]
 
 Each measurement runs in a fresh child process so its peak resident memory (``ru_maxrss``)
 is its own: (1) the afd_bench run (``all`` + the solver, hashed table), (2) the same number of
@@ -10,7 +11,7 @@ raw states stored the naive way a prototype did — a dict from the observation 
 numpy array of five Q-values — as the peer baseline, and (3) a bare interpreter with
 afd_bench's imports, the floor both share.  Prints success, the policy-size slope (new
 entries per step) and its linearity, and memory against the issue's goal (512 MB; the paper's
-raw run used 19 GB).
+raw run used 19 GB).  ``--no-peer`` skips (2); ``--json PATH`` writes the figures.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import argparse
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 RUN = r"""
 import json, resource, sys, time, warnings
@@ -81,10 +83,12 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=1_700_000)
     ap.add_argument("--solver", default="q-learning")
     ap.add_argument("--goal-mb", type=float, default=512.0)
+    ap.add_argument("--no-peer", action="store_true", help="skip the naive dict baseline")
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
     floor = child(FLOOR)
     ours = child(RUN, str(args.steps), args.solver)
-    naive = child(NAIVE, str(int(ours["policy_size"] * 0.999)))
+    naive = None if args.no_peer else child(NAIVE, str(int(ours["policy_size"] * 0.999)))
     print(
         f"raw-state {args.solver} on Frogger, {ours['steps']:,} steps "
         f"({ours['seconds']:.0f} s): status {ours['status']}"
@@ -103,11 +107,24 @@ def main() -> int:
         f"paper: 19 GB)"
     )
     print(f"  import floor                : {floor['peak_mb']:.0f} MB")
-    share = (ours["peak_mb"] - floor["peak_mb"]) / max(naive["peak_mb"] - floor["peak_mb"], 1)
-    print(
-        f"  naive dict of tuples        : {naive['peak_mb']:.0f} MB for {naive['states']:,} "
-        f"states -> ours uses {share:.2f}x its table memory"
-    )
+    share = None
+    if naive is not None:
+        share = (ours["peak_mb"] - floor["peak_mb"]) / max(naive["peak_mb"] - floor["peak_mb"], 1)
+        print(
+            f"  naive dict of tuples        : {naive['peak_mb']:.0f} MB for {naive['states']:,} "
+            f"states -> ours uses {share:.2f}x its table memory"
+        )
+    if args.json is not None:
+        figures = {
+            "steps": args.steps,
+            "solver": args.solver,
+            "goal_mb": args.goal_mb,
+            "run": ours,
+            "floor_mb": floor["peak_mb"],
+            "naive": naive,
+            "table_memory_ratio": share,
+        }
+        args.json.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
     return 0 if ours["peak_mb"] <= args.goal_mb else 1
 
 

@@ -3,7 +3,9 @@
 A fresh virtual environment sees the running one (where afd_bench is installed), gets
 ``examples/afd-bench-variance`` with ``pip install``, and then ``python -m afd_bench`` in it
 must list the plugin's ``variance`` selector with its distribution and version and run a
-comparison with it.  The plugin's own tests (afd_bench's ``check_selector``) run there too.
+comparison with it, and a comparison on the plugin's ``gridwalk`` domain must train on the
+domain's compiled kernel.  The plugin's own tests (afd_bench's ``check_selector``,
+``check_domain`` and ``check_kernel``) run there too.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import importlib.metadata as md
 import importlib.util
 import json
 import os
+import sqlite3
 import subprocess
 import sys
 import sysconfig
@@ -133,6 +136,8 @@ def test_installed_plugin_is_listed_with_its_distribution(plugin_python, tmp_pat
     assert variance[0]["summary"].startswith("Keep the features whose values vary")
     builtin = {e["name"]: e for e in entries if e["kind"] == "selector"}
     assert builtin["all"]["package"] == "afd-bench"
+    gridwalk = [e for e in entries if e["kind"] == "domain" and e["name"] == "gridwalk"]
+    assert [e["package"] for e in gridwalk] == [META["name"]], out
 
 
 def test_installed_plugin_runs_in_a_comparison(plugin_python, tmp_path):
@@ -183,6 +188,51 @@ def test_installed_plugin_runs_in_a_comparison(plugin_python, tmp_path):
             "doc": "the fewest distinct values a kept feature takes (an integer >= 1).",
         }
     ]
+
+
+def test_plugin_domain_trains_on_its_compiled_kernel(plugin_python, tmp_path):
+    out_dir = tmp_path / "results"
+    _run(
+        [
+            str(plugin_python),
+            "-m",
+            "afd_bench",
+            "compare",
+            "--domain",
+            "gridwalk",
+            "--selectors",
+            "c45-greedy",
+            "--solvers",
+            "mc",
+            "--seeds",
+            "1",
+            "--scale",
+            "quick",
+            "--jobs",
+            "1",
+            "-o",
+            str(out_dir),
+        ],
+        tmp_path,
+    )
+    # Which path a solver ran is in the run's solver info, which `report --format json`
+    # leaves out: read it from the store, as afd_bench.store's docstring shows.
+    db = sqlite3.connect(out_dir / "results.sqlite")
+    try:
+        rows = db.execute(
+            "SELECT domain, selector, solver, status, error, selected_features, metrics, info "
+            "FROM runs"
+        ).fetchall()
+    finally:
+        db.close()
+    assert len(rows) == 1, rows
+    domain, selector, solver, status, error, selected, metrics, info = rows[0]
+    assert status == "ok", error
+    assert (domain, selector, solver) == ("gridwalk", "c45-greedy", "mc")
+    assert json.loads(info)["path"] == "compiled"
+    # the teachers' demonstrations point to gridwalk's key features, where mc finds the optimum
+    assert json.loads(selected) == ["x", "y"]
+    assert json.loads(metrics)["final_mean"] == 7.0
 
 
 def test_plugin_authors_tests_pass_against_the_installed_plugin(plugin_python):

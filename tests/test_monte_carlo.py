@@ -20,7 +20,12 @@ Treadmill = treadmill(5, 1.0)
 def test_registered_with_parameters_stored_unchanged():
     solver = get_solver("mc", epsilon=0.1)
     assert isinstance(solver, MonteCarlo)
-    assert solver.get_params() == {"exploring_starts": True, "epsilon": 0.1, "init": 0.0}
+    assert solver.get_params() == {
+        "exploring_starts": True,
+        "epsilon": 0.1,
+        "init": 0.0,
+        "kernel": True,
+    }
     with pytest.raises(TypeError):
         MonteCarlo(0.1)  # keyword-only
 

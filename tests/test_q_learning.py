@@ -25,6 +25,7 @@ def test_registered_with_parameters_stored_unchanged():
         "epsilon_min": 0.0,
         "init": 0.0,
         "exploring_starts": False,
+        "kernel": True,
     }
     with pytest.raises(TypeError):
         QLearning(0.1)  # keyword-only

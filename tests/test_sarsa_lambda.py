@@ -27,6 +27,7 @@ def test_registered_with_parameters_stored_unchanged():
         "init": 0.0,
         "traces": "accumulating",
         "trace_cutoff": 1e-4,
+        "kernel": True,
     }
 
 

@@ -45,6 +45,7 @@ def test_the_package_keeps_the_public_names():
         "CorridorMDP",
         "CorridorTeacher",
         "check_domain",
+        "check_kernel",
         "check_selector",
         "check_solver",
         "corridor_task",

@@ -10,16 +10,21 @@ synthetic demonstrators standing in for the paper's human subjects.
 ``reset(seed=..., options={"exploring_start": True})`` starts from a random *reachable*
 state, for Monte Carlo control with exploring starts.  ``score_policy(policy)`` may return
 domain-specific scores of a learned policy (e.g. whether it is optimal in every state).
+``kernel()`` may offer the same game compiled, for the tabular solvers' fast path
+(``afd_bench.domains.kernel``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
+
+if TYPE_CHECKING:
+    from afd_bench.domains.kernel import Kernel
 
 
 class TeacherAgent:
@@ -98,6 +103,14 @@ class Domain(gym.Env):
         (the Markov-break experiment); a domain with known optimal actions can do the same.
         """
         return {}
+
+    def kernel(self) -> Kernel | None:
+        """This domain's compiled dynamics for the tabular solvers' fast path (None: none).
+
+        See ``afd_bench.domains.kernel`` for the contract; the built-in domains offer one.
+        The kernel must play the game this instance plays (its parameters included).
+        """
+        return None
 
     def params(self) -> dict[str, Any]:
         """The constructor parameters, for provenance (override when there are any)."""

@@ -69,12 +69,15 @@ start state is worth (see its docstring).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from afd_bench.domains.base import Domain, Teacher, TeacherAgent
 from afd_bench.hookspecs import hookimpl
+
+if TYPE_CHECKING:
+    from afd_bench.domains.kernel import Kernel
 
 U, D = 0, 1
 A1, A2 = 0, 1
@@ -149,6 +152,13 @@ class Chain(Domain):
 
     def params(self) -> dict[str, Any]:
         return {"gamma": self.gamma, "max_steps": self.max_steps}
+
+    def kernel(self) -> Kernel:
+        """The same MDP compiled (``afd_bench.domains.chain_kernel``), for the fast path."""
+        # lazy: compiling (or loading) the kernel takes a moment; only the fast path needs it
+        from afd_bench.domains import chain_kernel
+
+        return chain_kernel.kernel(self.max_steps)
 
     # -- the MDP -----------------------------------------------------------------------------
     @staticmethod

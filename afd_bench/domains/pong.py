@@ -56,12 +56,15 @@ fewer balls than it does.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from afd_bench.domains.base import Domain, Teacher, TeacherAgent
 from afd_bench.hookspecs import hookimpl
+
+if TYPE_CHECKING:
+    from afd_bench.domains.kernel import Kernel
 
 N_COLS, N_ROWS = 18, 24
 X_SUB, Y_SUB = 2, 4
@@ -133,6 +136,15 @@ class Pong(Domain):
 
     def params(self) -> dict[str, Any]:
         return {"random_serve": self.random_serve}
+
+    def kernel(self) -> Kernel:
+        """The same game compiled (``afd_bench.domains.pong_kernel``), for the fast path."""
+        # lazy: compiling (or loading) the kernel takes a moment; only the fast path needs it
+        from afd_bench.domains import pong_kernel
+
+        return pong_kernel.kernel(
+            self.random_serve, self.max_steps, self.exploring_serve, self.tracker_epsilon
+        )
 
     # -- dynamics ----------------------------------------------------------------------------
     def _serve(self) -> None:

@@ -10,7 +10,7 @@ solvers, so every learning curve means the same thing.
 from __future__ import annotations
 
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -21,6 +21,11 @@ from afd_bench.seeding import child_seed
 if TYPE_CHECKING:
     from afd_bench.demos import Demonstrations
     from afd_bench.domains.base import Domain, Teacher
+
+
+#: ``LearnResult.info["path"]`` of a tabular run: in the domain's compiled kernel, or through
+#: the Gymnasium ``Env`` (see ``solvers.fast_path``)
+COMPILED, GYMNASIUM = "compiled", "gymnasium"
 
 
 class Policy:
@@ -35,6 +40,14 @@ class Policy:
 
     def act(self, obs: np.ndarray) -> int:  # pragma: no cover - interface
         raise NotImplementedError
+
+    def compiled_evaluation(self, seeds: Sequence[int]) -> Any:
+        """The evaluation games from ``seeds`` played in compiled code, or None (default).
+
+        A policy learned on a domain's kernel returns an ``Evaluation``; ``evaluate`` then
+        uses it instead of playing each game through the ``Env``.
+        """
+        return None
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,14 @@ def play_episode(env: Domain, policy: Policy, seed: int) -> tuple[float, bool, i
 
 
 def evaluate(env: Domain, policy: Policy, seeds: Sequence[int]) -> Evaluation:
-    """Play ``policy`` once from each seed and summarise."""
+    """Play ``policy`` once from each seed and summarise.
+
+    A policy that plays itself in compiled code (``Policy.compiled_evaluation``) does so;
+    otherwise every game is played through the ``Env``.
+    """
+    compiled = policy.compiled_evaluation(seeds) if hasattr(policy, "compiled_evaluation") else None
+    if compiled is not None:
+        return compiled
     results = [play_episode(env, policy, s) for s in seeds]
     returns = tuple(r for r, _, _ in results)
     success = float(np.mean([s for _, s, _ in results])) if results else None
@@ -144,18 +151,26 @@ class ConvergenceMonitor:
 
 def train_loop(
     task: Task,
-    run_episode: Callable[[int], int],
+    run_episode: Callable[[int], int] | None,
     greedy: Callable[[], Policy],
     policy_size: Callable[[], int],
     info: dict | None = None,
+    *,
+    run_batch: Callable[[int, int, int | None], tuple[int, int]] | None = None,
 ) -> LearnResult:
     """Run ``run_episode(i)`` (returns its steps) under the shared budget and evaluation.
 
     Evaluates ``greedy()`` every ``task.evaluation.every`` episodes (and at the end), stops at
     the episode or step budget, or once the max-return rule is met when ``stop_on_converge``
     (see ``EvalSettings``), decides convergence on the whole curve at the end, and raises
-    ``RunTimeout`` past ``task.deadline``.
+    ``RunTimeout`` past ``task.deadline``.  ``run_batch(start, episodes, steps_left)``, where
+    given, plays up to ``episodes`` episodes at once (the compiled path: up to the next
+    evaluation), stopping early once ``steps_left`` steps are used (None: no step budget),
+    and returns the (episodes, steps) it played; the deadline is then checked between
+    batches.
     """
+    if run_episode is None and run_batch is None:
+        raise TypeError("train_loop needs run_episode or run_batch")
     env = task.domain_factory()
     settings = task.evaluation
     monitor = ConvergenceMonitor(settings, env.max_return)
@@ -187,8 +202,15 @@ def train_loop(
 
     record()
     while episodes < budget.episodes and (budget.steps is None or steps < budget.steps):
-        steps += run_episode(episodes)
-        episodes += 1
+        if run_batch is not None:
+            todo = min(settings.every - episodes % settings.every, budget.episodes - episodes)
+            left = None if budget.steps is None else budget.steps - steps
+            done, played = run_batch(episodes, todo, left)
+            episodes, steps = episodes + done, steps + played
+        else:
+            assert run_episode is not None
+            steps += run_episode(episodes)
+            episodes += 1
         if episodes % settings.every == 0 or episodes == budget.episodes:
             if record() and settings.stop_on_converge:
                 break

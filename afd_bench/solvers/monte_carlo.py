@@ -18,13 +18,15 @@ episode itself: the step budget is checked between episodes.
 
 Abstract states are the chosen features of the observation (``Task.features``); the table is
 dense or hashed as ``solvers.tabular.make_table`` decides.  Policy size is the number of
-stored state-action values (``QTable.size``).
+stored state-action values (``QTable.size``).  Where the domain offers a compiled kernel the
+same algorithm runs in compiled code (``solvers.compiled_episodes``; ``kernel=False`` opts out).
 """
 
 from __future__ import annotations
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
+from afd_bench.solvers.fast_path import compiled_run
 from afd_bench.solvers.tabular import choose, greedy_action, start_tabular, train_table
 
 
@@ -36,18 +38,31 @@ class MonteCarlo(Solver):
             with a random first action (False: the domain's ordinary start and policy action).
         epsilon: chance of a random action at every later step (0: the paper's greedy policy).
         init: initial value of every state-action pair.
+        kernel: play whole episodes in the domain's compiled kernel when it offers one
+            (``solvers.fast_path``; False: always through the Gymnasium ``Env``).
     """
 
     name = "mc"
 
-    def __init__(self, *, exploring_starts: bool = True, epsilon: float = 0.0, init: float = 0.0):
+    def __init__(
+        self,
+        *,
+        exploring_starts: bool = True,
+        epsilon: float = 0.0,
+        init: float = 0.0,
+        kernel: bool = True,
+    ):
         self.exploring_starts = exploring_starts
         self.epsilon = epsilon
         self.init = init
+        self.kernel = kernel
 
     def learn(self, task: Task) -> LearnResult:
         if not 0.0 <= float(self.epsilon) <= 1.0:
             raise ValueError(f"epsilon must lie in [0, 1], got {self.epsilon!r}")
+        fast = compiled_run(task, bool(self.kernel), float(self.init))
+        if fast is not None:
+            return fast.monte_carlo(bool(self.exploring_starts), float(self.epsilon))
         env, table, rng = start_tabular(task, float(self.init))
         key = table.abstraction.key
         gamma = float(env.gamma)

@@ -16,13 +16,16 @@ greedy ties are broken at random (as ``solvers.tabular.choose``).  Episodes star
 domain's ordinary ``reset()``, or from exploring starts (``reset(options={"exploring_start":
 True})``) when ``exploring_starts`` is set.  The table covers the task's feature subset
 (``solvers.tabular.make_table``: dense, or hashed with a cap on stored states); policy size is
-the number of stored state-action values (``QTable.size``).
+the number of stored state-action values (``QTable.size``).  Where the domain offers a
+compiled kernel the same algorithm runs in compiled code (``solvers.compiled_episodes``;
+``kernel=False`` opts out).
 """
 
 from __future__ import annotations
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
+from afd_bench.solvers.fast_path import compiled_run
 from afd_bench.solvers.tabular import greedy_action, start_tabular, train_table
 
 
@@ -37,6 +40,8 @@ class QLearning(Solver):
         init: Initial value of every state-action pair (optimistic values explore).
         exploring_starts: Start each episode from a random state (the domain's exploring
             start) instead of the ordinary start.
+        kernel: Play whole episodes in the domain's compiled kernel when it offers one
+            (``solvers.fast_path``; False: always through the Gymnasium ``Env``).
     """
 
     name = "q-learning"
@@ -50,6 +55,7 @@ class QLearning(Solver):
         epsilon_min: float = 0.0,
         init: float = 0.0,
         exploring_starts: bool = False,
+        kernel: bool = True,
     ):
         self.alpha = alpha
         self.epsilon = epsilon
@@ -57,6 +63,7 @@ class QLearning(Solver):
         self.epsilon_min = epsilon_min
         self.init = init
         self.exploring_starts = exploring_starts
+        self.kernel = kernel
 
     def _check(self) -> None:
         if not 0.0 < float(self.alpha) <= 1.0:
@@ -69,6 +76,10 @@ class QLearning(Solver):
     def learn(self, task: Task) -> LearnResult:
         self._check()
         init = float(self.init)
+        fast = compiled_run(task, bool(self.kernel), init)
+        if fast is not None:
+            eps = (float(self.epsilon), float(self.epsilon_decay), float(self.epsilon_min))
+            return fast.q_learning(float(self.alpha), eps, bool(self.exploring_starts))
         env, table, rng = start_tabular(task, init)
         key = table.abstraction.key
         gamma = float(env.gamma)

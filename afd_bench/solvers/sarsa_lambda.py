@@ -19,6 +19,10 @@ than ``alpha * |delta| * trace_cutoff / (1 - gamma * lambda)``.
 Exploration: ``epsilon`` at episode ``i`` is ``max(epsilon_min, epsilon * epsilon_decay**i)``;
 greedy ties are broken at random (``solvers.tabular.choose``).  ``init`` is the initial value of
 every pair (optimistic values explore on their own).
+
+Where the domain offers a compiled kernel the same algorithm runs in compiled code
+(``solvers.compiled_episodes``, which drops a trace as soon as it fades below the cutoff;
+``kernel=False`` opts out).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import numpy as np
 
 from afd_bench.hookspecs import hookimpl
 from afd_bench.solvers.base import LearnResult, Solver, Task
+from afd_bench.solvers.fast_path import compiled_run
 from afd_bench.solvers.tabular import greedy_action, start_tabular, train_table
 
 TRACES = ("replacing", "accumulating")
@@ -94,6 +99,8 @@ class SarsaLambda(Solver):
         init: Initial value of every state-action pair.
         traces: ``"replacing"`` or ``"accumulating"``.
         trace_cutoff: Traces smaller than this are dropped.
+        kernel: Play whole episodes in the domain's compiled kernel when it offers one
+            (``solvers.fast_path``; False: always through the Gymnasium ``Env``).
 
     The defaults did best in a small grid on Pong's full space (alpha 0.1/0.2/0.3, lambda
     0.8/0.9/0.95, epsilon 0.01/0.05, decaying 0.1, optimistic init 10) over 5000 episodes.
@@ -112,6 +119,7 @@ class SarsaLambda(Solver):
         init: float = 0.0,
         traces: str = "replacing",
         trace_cutoff: float = 1e-4,
+        kernel: bool = True,
     ):
         self.alpha = alpha
         self.lam = lam
@@ -121,6 +129,7 @@ class SarsaLambda(Solver):
         self.init = init
         self.traces = traces
         self.trace_cutoff = trace_cutoff
+        self.kernel = kernel
 
     def _check(self) -> None:
         if not float(self.alpha) > 0.0:
@@ -136,6 +145,13 @@ class SarsaLambda(Solver):
 
     def learn(self, task: Task) -> LearnResult:
         self._check()
+        fast = compiled_run(task, bool(self.kernel), float(self.init))
+        if fast is not None:
+            eps = (float(self.epsilon), float(self.epsilon_decay), float(self.epsilon_min))
+            replacing = self.traces == "replacing"
+            return fast.sarsa_lambda(
+                float(self.alpha), float(self.lam), eps, replacing, float(self.trace_cutoff)
+            )
         env, table, rng = start_tabular(task, float(self.init))
         key = table.abstraction.key
         gamma = float(env.gamma)

@@ -14,7 +14,7 @@ import numpy as np
 
 from afd_bench.abstraction import Abstraction
 from afd_bench.domains.base import Domain
-from afd_bench.solvers.base import LearnResult, Policy, Task
+from afd_bench.solvers.base import GYMNASIUM, LearnResult, Policy, Task
 from afd_bench.solvers.evaluation import train_loop
 from afd_bench.solvers.qtable import QTable
 
@@ -86,5 +86,6 @@ def train_table(task: Task, table: QTable, run_episode: Callable[[int], int]) ->
         info={
             "table": "dense" if table.abstraction.dense else "hashed",
             "abstract_states": table.abstraction.n_states,
+            "path": GYMNASIUM,
         },
     )

@@ -1,6 +1,6 @@
 """Frogger: lead the frog from the bottom row to a goal cell at the top (the paper's Sec. 4.1).
 
-The domain is split into three modules, each importing only the ones before it
+The domain is split into four modules, each importing only the ones before it
 (``board`` <- ``teachers`` <- ``env``):
 
 - ``board``: the 8 x 9 screen (goal row, river, banks, road lanes), the cars, the cell values,
@@ -8,7 +8,9 @@ The domain is split into three modules, each importing only the ones before it
   scripted ``key_cell_action`` policy -- plain data and numpy, no Gymnasium;
 - ``teachers``: the fourteen synthetic non-expert teachers standing in for the paper's subjects;
 - ``env``: the ``Frogger`` environment (the rules, rewards, rendering) and the
-  ``afd_register_domains`` hook.
+  ``afd_register_domains`` hook;
+- ``kernel``: the same game compiled for the tabular solvers' fast path (imported by
+  ``Frogger.kernel()`` only when a run takes it).
 
 This package re-exports their public names, hook included, so ``afd_bench.domains.frogger`` is
 the built-in plugin module (``afd_bench.plugins.DEFAULT_PLUGINS``).

@@ -18,7 +18,7 @@ fancy-index of that board with a precomputed map from frog position to the 254 c
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -50,6 +50,9 @@ from afd_bench.domains.frogger.board import (
 )
 from afd_bench.domains.frogger.teachers import teachers as frogger_teachers
 from afd_bench.hookspecs import hookimpl
+
+if TYPE_CHECKING:
+    from afd_bench.domains.kernel import Kernel
 
 
 class Frogger(Domain):
@@ -112,6 +115,13 @@ class Frogger(Domain):
 
     def params(self) -> dict[str, Any]:
         return {"max_steps": self.max_steps, "cars_per_lane": list(self.cars_per_lane)}
+
+    def kernel(self) -> Kernel:
+        """The same game compiled (``frogger.kernel``), with this instance's parameters."""
+        # lazy: compiling (or loading) the kernel takes a moment; only the fast path needs it
+        from afd_bench.domains.frogger.kernel import kernel
+
+        return kernel(self.max_steps, self.cars_per_lane)
 
     # -- the game --------------------------------------------------------------------------
     def _new_traffic(self) -> None:

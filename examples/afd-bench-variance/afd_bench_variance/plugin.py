@@ -1,6 +1,7 @@
 """The ``variance`` selector: keep the features whose values vary in the demonstrations.
 
-(And ``spread``, a selector written to scikit-learn's plain ``fit(X, y)`` contract.)
+(And ``spread``, a selector written to scikit-learn's plain ``fit(X, y)`` contract, and
+the ``gridwalk`` domain, which offers a compiled kernel: ``afd_bench_variance.gridwalk``.)
 
 It never looks at the teacher's actions, which makes it a control for the real AfD
 selectors: if ``c45-greedy`` or ``cfs-voting`` beat ``variance``, the teacher's choices
@@ -29,6 +30,8 @@ from afd_bench.selectors import DemoSelector
 from sklearn.base import BaseEstimator
 from sklearn.feature_selection import SelectorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from afd_bench_variance.gridwalk import GridWalk
 
 
 def normalised_entropy(X: np.ndarray) -> np.ndarray:
@@ -117,3 +120,8 @@ class SpreadSelector(SelectorMixin, BaseEstimator):
 def afd_register_selectors(registry):
     registry.add(VarianceSelector)
     registry.add(SpreadSelector)
+
+
+@hookimpl
+def afd_register_domains(registry):
+    registry.add(GridWalk)
