@@ -2,7 +2,10 @@
 
 Statistics (:mod:`~afd_bench.reports.stats`), tables (:mod:`~afd_bench.reports.tables`),
 plots (:mod:`~afd_bench.reports.plots`) and the page (:mod:`~afd_bench.reports.html`) are
-separate modules; the paper's figures live in :mod:`~afd_bench.reports.paper`.
+separate modules; the paper's figures live in :mod:`~afd_bench.reports.paper`.  The page's
+figures are drawn together by :mod:`~afd_bench.reports.figures` (in worker processes when
+cores are idle).  Only the page loads matplotlib and jinja2: the Markdown, CSV and JSON
+outputs start without them.
 
 The entry points take a list of ``afd_bench.experiment.RunResult``:
 
@@ -20,12 +23,14 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import afd_bench.reports.tables as tables
 from afd_bench.errors import InputError
-from afd_bench.reports.html import MARKOV_EXPLANATION, SYNTHETIC_NOTE, render_html, write_html
+from afd_bench.reports.texts import MARKOV_EXPLANATION, SYNTHETIC_NOTE
 
 __all__ = ["FORMATS", "render", "write_html", "render_markdown", "render_csv", "render_json"]
 
@@ -108,10 +113,23 @@ def render_markdown(results: Sequence[Any], title: str = "afd_bench report") -> 
     return "\n".join(out)
 
 
+def write_html(
+    results: Sequence[Any], path: str | os.PathLike[str], title: str = "afd_bench report"
+) -> Path:
+    """Write the HTML report to ``path`` atomically (:func:`afd_bench.reports.html.write_html`)."""
+    # lazy: start-up time (matplotlib and jinja2 load only when a page is written)
+    from afd_bench.reports.html import write_html as write
+
+    return write(results, path, title)
+
+
 def render(results: Sequence[Any], fmt: str = "html") -> str:
     """The report of ``results`` in format ``fmt`` (``html``, ``md``, ``csv`` or ``json``)."""
     results = list(results)
     if fmt == "html":
+        # lazy: start-up time (matplotlib and jinja2 load only for the page)
+        from afd_bench.reports.html import render_html
+
         return render_html(results)
     if fmt == "md":
         return render_markdown(results)

@@ -21,27 +21,12 @@ import numpy as np
 from jinja2 import Environment, PackageLoader
 from markupsafe import Markup
 
+import afd_bench.reports.figures as figures
 import afd_bench.reports.plots as plots
 import afd_bench.reports.tables as tables
+from afd_bench.reports.texts import MARKOV_EXPLANATION, SYNTHETIC_NOTE
 
 __all__ = ["SYNTHETIC_NOTE", "MARKOV_EXPLANATION", "build_context", "render_html", "write_html"]
-
-SYNTHETIC_NOTE = (
-    "The teachers here are synthetic stand-ins for the paper's human subjects, so our figures "
-    "will differ from the paper's. The claims to reproduce are the orderings and ratios: AfD "
-    "far above direct LfD, AfD at or above the teachers, AfD needing far fewer episodes than "
-    "RL alone, and RL on the raw state failing while its table grows linearly."
-)
-
-MARKOV_EXPLANATION = (
-    "Selecting only the features the teacher's actions depend on collapses states with "
-    "different values into one abstract state, and the abstract process is no longer Markov "
-    "(paper, Sec. 3.2 and Fig. 1). In the collapsed state both actions give the same immediate "
-    "reward and lead to the same next abstract state, so a bootstrapped target (reward plus "
-    "the value of the next state, as in Q-learning) is identical for both and cannot tell "
-    "them apart. Monte Carlo control learns from the actual returns of whole episodes, which "
-    "differ between the two actions when γ < 1, so it still finds the best action."
-)
 
 
 def _environment() -> Environment:
@@ -123,24 +108,17 @@ def _split_features(wide: Any, limit: int = FEATURE_ROWS) -> tuple[Any, Any]:
     return wide[shown], wide[~shown]
 
 
-def _cell_maps(freq: Any, runs: Sequence[Any], key: str) -> list[dict[str, Any]]:
+def _cell_maps(freq: Any, runs: Sequence[Any], key: str, figs: _Figures) -> list[dict[str, Any]]:
     """Frogger-style maps, one per selector, when every chosen feature names a cell."""
     if freq.empty or not all(plots.parse_cell(f) for f in freq["feature"]):
         return []
-    names = sorted(
-        {
-            f
-            for r in runs
-            if r.status == "ok"
-            for f in (r.selected_features or ())
-            if plots.parse_cell(f)
-        }
-    )
+    chosen = {f for r in runs if r.status == "ok" for f in (r.selected_features or ())}
+    names = sorted(f for f in chosen if plots.parse_cell(f))
     maps = []
     for i, sel in enumerate(sorted(freq["selector"].unique())):
         sub = freq[freq["selector"] == sel]
         fractions = dict(zip(sub["feature"], sub["fraction"], strict=True))
-        svg = plots.axes_svg(
+        number = figs.add(
             plots.plot_cell_map,
             f"{key}-map-{i}",
             size=(3.6, 3.4),
@@ -148,7 +126,7 @@ def _cell_maps(freq: Any, runs: Sequence[Any], key: str) -> list[dict[str, Any]]
             names=names,
             title=str(sel),
         )
-        maps.append({"selector": str(sel), "svg": Markup(svg)})
+        maps.append({"selector": str(sel), "svg": number})
     return maps
 
 
@@ -169,17 +147,45 @@ def _demo_filters(runs: Sequence[Any]) -> str:
     )
 
 
-def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[str, Any]:
+class _Figures:
+    """The page's figures, collected while its sections are built, then drawn together.
+
+    :meth:`add` returns the figure's number, which stands in the section until :meth:`draw`
+    draws every figure (in worker processes when there are many: :mod:`.figures`) and puts
+    each SVG in its place.
+    """
+
+    def __init__(self) -> None:
+        self.jobs: list[figures.FigureJob] = []
+
+    def add(
+        self, plot: Any, key: str, size: tuple[float, float] = (6.0, 3.6), **kwargs: Any
+    ) -> int:
+        self.jobs.append(figures.FigureJob(plot, key, size, kwargs))
+        return len(self.jobs) - 1
+
+    def draw(self, sections: Sequence[dict[str, Any]]) -> None:
+        svgs = [Markup(svg) for svg in figures.draw_all(self.jobs)]
+        for s in sections:
+            for item in (*s["figures"], *s["maps"]):
+                item["svg"] = svgs[item["svg"]]
+            if s["feature_bars"] is not None:
+                s["feature_bars"] = svgs[s["feature_bars"]]
+
+
+def _section(
+    index: int, domain: str, demos: str, runs: Sequence[Any], figs: _Figures
+) -> dict[str, Any]:
     key = f"s{index}"
     max_return = tables.domain_max_return(domain, runs)
     comp = tables.comparison_table(runs, domain, demos, max_return=max_return)
     metric = str(comp["metric"].iloc[0]) if not comp.empty else "return"
     rows = tables.method_rows(runs)
     curves, refs = _curves(rows)
-    figures: list[dict[str, Any]] = []
+    shown: list[dict[str, Any]] = []
     if curves:
         for x in ("episodes", "steps"):
-            svg = plots.axes_svg(
+            number = figs.add(
                 plots.plot_learning_curves,
                 f"{key}-curve-{x}",
                 curves=curves,
@@ -187,31 +193,24 @@ def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[s
                 metric=metric,
                 references=refs,
             )
-            figures.append(
+            shown.append(
                 {
                     "title": f"Learning curves: {metric.replace('_', ' ')} vs {x} "
                     "(mean with 95% CI band over seeds)",
-                    "svg": Markup(svg),
+                    "svg": number,
                 }
             )
         log_y = _wants_log(curves)
-        svg = plots.axes_svg(plots.plot_policy_size, f"{key}-size", curves=curves, log_y=log_y)
-        figures.append(
-            {
-                "title": "Policy size vs steps" + (" (log scale)" if log_y else ""),
-                "svg": Markup(svg),
-            }
+        number = figs.add(plots.plot_policy_size, f"{key}-size", curves=curves, log_y=log_y)
+        shown.append(
+            {"title": "Policy size vs steps" + (" (log scale)" if log_y else ""), "svg": number}
         )
     freq = tables.feature_frequency(runs)
     bars = None
     if not freq.empty:
         n_feats = min(20, freq["feature"].nunique())
         height = 1.0 + 0.22 * n_feats * max(1, freq["selector"].nunique())
-        bars = Markup(
-            plots.axes_svg(
-                plots.plot_feature_frequency, f"{key}-freq", size=(6.0, height), freq=freq
-            )
-        )
+        bars = figs.add(plots.plot_feature_frequency, f"{key}-freq", size=(6.0, height), freq=freq)
     features, more_features = _split_features(tables.feature_frequency_wide(freq))
     markov = (
         tables.markov_break_table(runs, max_return=max_return)
@@ -237,8 +236,8 @@ def _section(index: int, domain: str, demos: str, runs: Sequence[Any]) -> dict[s
         "features": _table(features),
         "more_features": _table(more_features),
         "feature_bars": bars,
-        "maps": _cell_maps(freq, runs, key),
-        "figures": figures,
+        "maps": _cell_maps(freq, runs, key, figs),
+        "figures": shown,
         "markov": None if markov is None or markov.empty else _table(tables.format_markov(markov)),
         "failed": _table(tables.failed_runs_table(runs)),
         "warnings": _table(tables.selector_warnings_table(runs)),
@@ -249,10 +248,12 @@ def build_context(results: Sequence[Any], title: str = "afd_bench report") -> di
     """Everything the template shows, as plain strings, numbers and SVG markup."""
     results = list(results)
     statuses = [r.status for r in results]
+    figs = _Figures()
     sections = [
-        _section(i, domain, demos, runs)
+        _section(i, domain, demos, runs, figs)
         for i, ((domain, demos), runs) in enumerate(tables.groups(results).items())
     ]
+    figs.draw(sections)
     return {
         "title": title,
         "n_runs": len(results),

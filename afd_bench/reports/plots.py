@@ -28,6 +28,7 @@ from xml.etree import ElementTree
 
 import matplotlib as mpl
 import numpy as np
+from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
@@ -56,6 +57,8 @@ _RC: dict[str, Any] = {
     "axes.grid": True,
     "grid.alpha": 0.3,
     "savefig.bbox": "standard",
+    "figure.autolayout": False,  # so that removing the layout engine leaves none
+    "figure.constrained_layout.use": False,
 }
 _COLORS = (
     "#1f77b4",
@@ -94,7 +97,13 @@ def render_svg(
     rc: Any = {**_RC, "svg.hashsalt": tag, "svg.id": tag}
     with mpl.rc_context(rc):
         fig = Figure(figsize=size, layout="constrained")
+        FigureCanvasSVG(fig)  # text is measured as the SVG writer measures it
         draw(fig)
+        # Lay out once, then save without a layout engine: ``savefig`` would otherwise draw
+        # the whole figure an extra time (rendering switched off) just to run the layout.
+        # The positions, and so the SVG, are the same.
+        fig.get_layout_engine().execute(fig)
+        fig.set_layout_engine(None)
         buf = io.StringIO()
         fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None})
     text = buf.getvalue()

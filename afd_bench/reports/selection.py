@@ -88,19 +88,29 @@ def feature_frequency(runs: Sequence[Any]) -> pd.DataFrame:
 
 
 def feature_frequency_wide(freq: pd.DataFrame) -> pd.DataFrame:
-    """Features × selectors with ``count/n_seeds`` strings (most often chosen first)."""
+    """Features × selectors with ``count/n_seeds`` strings (most often chosen first).
+
+    Built from the rows as plain Python (one pass), not a DataFrame filter per feature: with
+    a hundred features per selector that loop was most of a report's table time.
+    """
     if freq.empty:
         return pd.DataFrame()
-    selectors = sorted(freq["selector"].unique())
-    totals = freq.groupby("feature")["count"].sum()
-    feats = sorted(totals.index, key=lambda f: (-totals[f], f))
-    n_by = freq.groupby("selector")["n_seeds"].first()
-    key = set(freq.loc[freq["key"], "feature"])
+    counts: dict[tuple[str, str], int] = {}
+    totals: dict[str, int] = defaultdict(int)
+    n_by: dict[str, int] = {}
+    key: set[str] = set()
+    columns = ("selector", "feature", "count", "n_seeds", "key")
+    for sel, feat, count, n_seeds, is_key in zip(*(freq[c] for c in columns), strict=True):
+        counts[(feat, sel)] = int(count)
+        totals[feat] += int(count)
+        n_by.setdefault(sel, int(n_seeds))
+        if is_key:
+            key.add(feat)
+    selectors = sorted(n_by)
     rows = []
-    for f in feats:
+    for f in sorted(totals, key=lambda f: (-totals[f], f)):
         row = {"Feature": f + (" (key)" if f in key else "")}
-        sub = freq[freq["feature"] == f].set_index("selector")["count"]
         for s in selectors:
-            row[s] = f"{int(sub.get(s, 0))}/{int(n_by[s])}"
+            row[s] = f"{counts.get((f, s), 0)}/{n_by[s]}"
         rows.append(row)
     return pd.DataFrame(rows)

@@ -18,16 +18,18 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from scipy import stats as _st
+from scipy.special import stdtrit
 
 __all__ = [
     "Interval",
     "CurveBand",
     "finite",
     "mean_ci",
+    "t_quantile",
     "bootstrap_ci",
     "median",
     "step_interpolate",
@@ -107,8 +109,19 @@ def mean_ci(values: Iterable[Any], confidence: float = 0.95) -> Interval:
     if n == 1:
         return Interval(m, float("nan"), float("nan"), 1, confidence)
     sem = float(x.std(ddof=1)) / np.sqrt(n)
-    half = float(_st.t.ppf((1.0 + confidence) / 2.0, n - 1)) * sem
+    half = t_quantile(confidence, n - 1) * sem
     return Interval(m, m - half, m + half, n, confidence)
+
+
+@lru_cache(maxsize=1024)
+def t_quantile(confidence: float, dof: int) -> float:
+    """The two-sided Student-t quantile ``t_{(1+c)/2, dof}``.
+
+    ``scipy.special.stdtrit`` is what ``scipy.stats.t.ppf`` computes (same bits), without
+    importing ``scipy.stats`` (slow) or its per-call argument checks; cached because
+    curves ask for the same few degrees of freedom thousands of times.
+    """
+    return float(stdtrit(dof, (1.0 + confidence) / 2.0))
 
 
 def bootstrap_ci(
@@ -218,11 +231,31 @@ def aggregate_curves(
         ]
         rows.append(step_interpolate([a for a, _ in pts], [b for _, b in pts], list(g)))
     mat = np.vstack(rows) if rows else np.empty((0, g.size))
-    mean = np.full(g.size, np.nan)
-    low = np.full(g.size, np.nan)
-    high = np.full(g.size, np.nan)
-    n = np.zeros(g.size, dtype=int)
-    for i in range(g.size):
-        iv = mean_ci(mat[:, i], confidence) if mat.shape[0] else mean_ci([], confidence)
-        mean[i], low[i], high[i], n[i] = iv.mean, iv.low, iv.high, iv.n
+    mean, low, high, n = _columns_ci(mat, confidence)
     return CurveBand(g, mean, low, high, n)
+
+
+def _columns_ci(mat: np.ndarray, confidence: float) -> tuple[np.ndarray, ...]:
+    """:func:`mean_ci` of every column of ``mat``: mean, low, high and count arrays.
+
+    Columns where every value is finite (nearly all of a learning curve's grid) are done at
+    once; each becomes a contiguous row of the transpose, so numpy sums it in the same order
+    as the 1-d array :func:`mean_ci` sees, and the numbers are the same to the last bit.  The
+    other columns go through :func:`mean_ci` one by one.
+    """
+    k, size = mat.shape
+    mean = np.full(size, np.nan)
+    low = np.full(size, np.nan)
+    high = np.full(size, np.nan)
+    n = np.zeros(size, dtype=int)
+    rows = np.ascontiguousarray(mat.T)
+    whole = np.isfinite(rows).all(axis=1) if k >= 2 else np.zeros(size, dtype=bool)
+    if whole.any():
+        full = rows[whole]
+        m = full.mean(axis=1)
+        half = t_quantile(confidence, k - 1) * (full.std(axis=1, ddof=1) / np.sqrt(k))
+        mean[whole], low[whole], high[whole], n[whole] = m, m - half, m + half, k
+    for i in np.flatnonzero(~whole):
+        iv = mean_ci(rows[i], confidence)
+        mean[i], low[i], high[i], n[i] = iv.mean, iv.low, iv.high, iv.n
+    return mean, low, high, n

@@ -1,0 +1,496 @@
+"""The report of a small grid is exactly what it was when the fixture was recorded.
+
+A deterministic 75-run grid shaped like the paper suite (Pong, the chain, Frogger with all
+and the best teacher's demonstrations; teachers, RL alone, direct LfD and AfD rows; failed and
+timed-out runs, unlabelled API runs, selector warnings, demo filters, a selector keeping many
+features, raw RL joining both Frogger sections) goes through the store and back, and its
+report must match ``tests/data/report_equivalence/``: Markdown, JSON and CSV byte for byte,
+the HTML page byte for byte outside its figures, each figure's text (titles, labels, ticks,
+legend entries) and number of paths, and under the matplotlib version that recorded the
+fixture each figure's SVG byte for byte (a digest).  The fixture was recorded before the
+report was made faster: faster, never different.  Figures drawn in worker processes must
+equal those drawn in this one.
+
+Regenerate the fixture (only when a change of content is intended) with
+``python tests/test_report_equivalence.py``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import random
+import re
+import sys
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+import pytest
+
+import afd_bench.reports.figures as figures_mod
+import afd_bench.reports.stats as stats
+from afd_bench.records import RunResult, RunSpec
+from afd_bench.reports import render
+from afd_bench.reports.figures import FigureJob
+from afd_bench.reports.plots import plot_learning_curves
+from afd_bench.store import Store
+
+DATA = Path(__file__).resolve().parent / "data" / "report_equivalence"
+
+PONG = ["paddle-Y", "ball-X", "ball-Y", "ball-angle", "opponent-Y"]
+CELLS = ["X1l", "X1r", "1u1l", "1uX", "1u1r"] + [
+    f"{r}u{c}{s}" for r in range(2, 6) for c in range(1, 4) for s in "lr"
+]
+KEY_CELLS = CELLS[:5]
+CHAIN = ["F1", "F2", "F3"]
+PROVENANCE = {
+    "versions": {"numpy": "2.0", "afd_bench": "0.1.0"},
+    "git_commit": "abcdef0123456789abcdef",
+}
+
+
+def _curve(rng, n, every, top, steps_per_episode, size_step, rate):
+    out, steps, level, cap = [], 0, 0.0, top * rng.uniform(0.4, 1.0)
+    for i in range(n):
+        if i:
+            steps += every * rng.randint(steps_per_episode // 2, steps_per_episode)
+        level = min(cap, level + rng.random() * cap / max(1, n // 3))
+        metric = round(level, 4) if rate else round(level, 2)
+        out.append(
+            {
+                "episodes": i * every,
+                "steps": steps,
+                "metric": metric,
+                "policy_size": int(size_step * i * (1 + rng.random())),
+                "seconds": round(0.01 * i, 3),
+                "sem": round(rng.random() * top * 0.05, 4),
+            }
+        )
+    return out
+
+
+def _run(rng, experiment, label, domain, demos, selector, solver, seed, **kw):
+    spec = RunSpec(
+        domain=domain,
+        selector=selector,
+        solver=solver,
+        seed=seed,
+        demos=demos,
+        label=label,
+        experiment=experiment,
+        solver_params=kw.pop("solver_params", {}),
+    )
+    status = kw.pop("status", "ok")
+    if status != "ok":
+        return RunResult(spec, status, error=kw["error"], provenance=PROVENANCE)
+    rate = domain == "frogger"
+    top = 1.0 if rate else {"pong": 60.0, "chain": 10.0}[domain]
+    n = kw.get("points", 0)
+    curve = _curve(rng, n, kw.get("every", 10), top, 40, kw.get("size_step", 50), rate)
+    features = list(kw.get("features", ()))
+    final = curve[-1]["metric"] if curve else round(rng.random() * top, 3)
+    conv = None if not curve or rng.random() < 0.25 else curve[len(curve) // 2]["episodes"]
+    metrics = {
+        "metric": "success_rate" if rate else "return",
+        "final_mean": final,
+        "final_return": final,
+        "final_success": final if rate else None,
+        "episodes": curve[-1]["episodes"] if curve else 0,
+        "episodes_to_converge": conv,
+        "steps_to_converge": None if conv is None else conv * 37,
+        "episodes_to_max": conv if domain == "pong" and final >= top * 0.9 else None,
+        "steps": curve[-1]["steps"] if curve else 0,
+        "policy_size": curve[-1]["policy_size"] if curve else 0,
+        "n_selected": len(features),
+        "selection_seconds": round(rng.random(), 3) if selector != "all" else 0.0,
+        "solver_seconds": round(rng.random() * 3, 3),
+        "wall_seconds": round(rng.random() * 5, 3),
+        "n_demo_samples": rng.randint(900, 1100),
+        "n_demo_episodes": 23,
+        "key_features_kept": kw.get("key"),
+        "selector_warnings": kw.get("warnings", []),
+        "demo_filters": {
+            "keep": "successful" if rate else "all",
+            "drop_idle": True,
+            "steps": [
+                {"step": "recorded", "samples": 1300 + seed, "episodes": 40},
+                {"step": "successful episodes", "samples": 560 + seed, "episodes": 20},
+            ],
+        },
+    }
+    if domain == "pong":
+        metrics["max_return"] = 60.0
+    info = dict(kw.get("info", {}))
+    return RunResult(spec, "ok", None, metrics, features, None, curve, info, PROVENANCE)
+
+
+def _pick(rng, pool, k, keep=()):
+    rest = [f for f in pool if f not in keep]
+    return list(keep) + rng.sample(rest, k)
+
+
+def grid() -> list[RunResult]:
+    """The fixture's 75 runs (deterministic: ``random.Random`` with fixed seeds)."""
+    rng = random.Random(20110716)
+    runs = []
+    for s in range(4):
+        per = {"alice": 50.0 + rng.random() * 5, "bob": 55.0 + rng.random() * 5}
+        p = ("pong", "pong", "all")
+        runs += [
+            _run(
+                rng,
+                p[0],
+                "Teacher",
+                *p[1:],
+                "all",
+                "teacher",
+                s,
+                features=PONG,
+                info={"per_teacher": per},
+            ),
+            _run(
+                rng,
+                p[0],
+                "RL alone (Sarsa)",
+                *p[1:],
+                "all",
+                "sarsa-lambda",
+                s,
+                points=80,
+                every=20,
+                features=PONG,
+            ),
+            _run(rng, p[0], "Direct LfD", *p[1:], "all", "direct-lfd", s, points=1, features=PONG),
+            _run(
+                rng,
+                p[0],
+                "AfD C4.5-greedy",
+                *p[1:],
+                "c45-greedy",
+                "mc",
+                s,
+                points=25,
+                every=5,
+                features=_pick(rng, PONG, 1, PONG[:3]),
+                key=PONG[:4],
+            ),
+            _run(
+                rng,
+                p[0],
+                "AfD Cfs+voting",
+                *p[1:],
+                "cfs-voting",
+                "mc",
+                s,
+                points=25,
+                every=5,
+                features=_pick(rng, PONG, 2),
+                key=PONG[:4],
+            ),
+            _run(
+                rng,
+                p[0],
+                "AfD mlxtend | SFS",
+                *p[1:],
+                "mlxtend-sfs",
+                "mc",
+                s,
+                status="failed",
+                error="ValueError: n_splits=10 | *groups*\n\nTraceback\n  x",
+            ),
+            _run(rng, "", "", "pong", "all", "l1", "mc", s, points=10, features=PONG[:2]),
+            _run(
+                rng,
+                "",
+                "",
+                "pong",
+                "all",
+                "l1",
+                "mc",
+                s,
+                points=10,
+                features=PONG[1:3],
+                solver_params={"epsilon": 0.2},
+            ),
+        ]
+        c = ("chain", "chain", "all")
+        runs += [
+            _run(
+                rng,
+                c[0],
+                "AfD C4.5-greedy + Monte Carlo",
+                *c[1:],
+                "c45-greedy",
+                "mc",
+                s,
+                points=12,
+                features=["F1"],
+                info={"optimal": True},
+            ),
+            _run(
+                rng,
+                c[0],
+                "AfD C4.5-greedy + Q-learning",
+                *c[1:],
+                "c45-greedy",
+                "q-learning",
+                s,
+                points=30,
+                features=["F1"],
+                info={"optimal": s == 0},
+            ),
+            _run(
+                rng,
+                c[0],
+                "Full state + Q-learning",
+                *c[1:],
+                "all",
+                "q-learning",
+                s,
+                points=15,
+                features=CHAIN,
+            ),
+            _run(
+                rng,
+                c[0],
+                "Full state + Monte Carlo",
+                *c[1:],
+                "all",
+                "mc",
+                s,
+                points=8,
+                features=CHAIN,
+            ),
+        ]
+    for s in range(3):
+        f = ("frogger-all", "frogger", "all")
+        warn = ["only 3 teachers < 5 | weak evidence"] if s == 1 else []
+        runs += [
+            _run(
+                rng,
+                f[0],
+                "Teacher",
+                *f[1:],
+                "all",
+                "teacher",
+                s,
+                features=CELLS,
+                info={"per_teacher": {f"t{i}": rng.random() for i in range(4)}},
+            ),
+            _run(rng, f[0], "Direct LfD", *f[1:], "all", "direct-lfd", s, points=1, features=CELLS),
+            _run(
+                rng,
+                f[0],
+                "AfD Cfs+voting",
+                *f[1:],
+                "cfs-voting",
+                "mc",
+                s,
+                points=20,
+                every=1000,
+                features=_pick(rng, CELLS, 2, KEY_CELLS[:3]),
+                key=KEY_CELLS,
+                warnings=warn,
+            ),
+            _run(
+                rng,
+                f[0],
+                "AfD C4.5-greedy",
+                *f[1:],
+                "c45-greedy",
+                "mc",
+                s,
+                points=20,
+                every=1000,
+                features=_pick(rng, CELLS, 1, KEY_CELLS),
+                key=KEY_CELLS,
+            ),
+            _run(
+                rng,
+                f[0],
+                "AfD L1",
+                *f[1:],
+                "l1",
+                "mc",
+                s,
+                points=20,
+                every=1000,
+                features=_pick(rng, CELLS, 20 + s),
+            ),
+            _run(
+                rng,
+                f[0],
+                "AfD C4.5-greedy (Cfs prefilter)",
+                *f[1:],
+                "c45-greedy",
+                "mc",
+                s,
+                status="timeout",
+                error="time limit: stopped after 900.2 s (limit 900 s)",
+            ),
+            _run(
+                rng,
+                f[0],
+                "RL alone (raw state, Q-learning)",
+                "frogger",
+                "none",
+                "all",
+                "q-learning",
+                s,
+                points=40,
+                every=5000,
+                size_step=20000,
+                features=CELLS,
+            ),
+        ]
+        b = ("frogger-best", "frogger", "best")
+        runs += [
+            _run(
+                rng,
+                b[0],
+                "Teacher",
+                *b[1:],
+                "all",
+                "teacher",
+                s,
+                features=CELLS,
+                info={"per_teacher": {"best": 0.5 + rng.random() * 0.1}},
+            ),
+            _run(
+                rng,
+                b[0],
+                "AfD C4.5-greedy",
+                *b[1:],
+                "c45-greedy",
+                "mc",
+                s,
+                points=20,
+                every=1000,
+                features=_pick(rng, CELLS, 2, KEY_CELLS[:2]),
+                key=KEY_CELLS,
+            ),
+        ]
+    return runs
+
+
+_SVG = re.compile(r"<svg\b.*?</svg>", re.S)
+
+
+def _figure(svg: str) -> dict:
+    """What a figure shows (its text and number of paths), and a digest of its exact bytes."""
+    texts = [" ".join(t.split()) for t in re.findall(r"<text\b[^>]*>(.*?)</text>", svg, re.S)]
+    digest = hashlib.sha256(svg.encode()).hexdigest()
+    return {"texts": texts, "paths": svg.count("<path"), "sha256": digest}
+
+
+def outputs(runs: list[RunResult], folder: Path) -> dict[str, str]:
+    """The report's outputs after a round trip through a store in ``folder``."""
+    with Store(folder) as store:
+        for r in runs:
+            store.put(r, finished_at="2026-01-01T00:00:00+00:00")
+    with Store(folder, create=False) as store:
+        stored = store.results()
+    page = render(stored, "html")
+    figures = {
+        "matplotlib": matplotlib.__version__,
+        "figures": [_figure(m.group(0)) for m in _SVG.finditer(page)],
+    }
+    return {
+        "report.md": render(stored, "md"),
+        "report.json": render(stored, "json"),
+        "report.csv": render(stored, "csv"),
+        "page.html": _SVG.sub("<svg/>", page),
+        "figures.json": json.dumps(figures, indent=1, ensure_ascii=False) + "\n",
+    }
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    return outputs(grid(), tmp_path_factory.mktemp("equivalence"))
+
+
+@pytest.mark.parametrize("name", ["report.md", "report.json", "report.csv", "page.html"])
+def test_report_output_unchanged(written, name):
+    expected = (DATA / name).read_text(encoding="utf-8")
+    assert written[name] == expected, f"{name} differs from the recorded report"
+
+
+def test_figures_unchanged(written):
+    """Same figures, same text in each; byte for byte under the matplotlib that recorded them."""
+    expected = json.loads((DATA / "figures.json").read_text(encoding="utf-8"))
+    got = json.loads(written["figures.json"])
+    assert len(got["figures"]) == len(expected["figures"])
+    same_version = got["matplotlib"] == expected["matplotlib"]
+    for i, (a, b) in enumerate(zip(got["figures"], expected["figures"], strict=True)):
+        assert (a["texts"], a["paths"]) == (b["texts"], b["paths"]), f"figure {i} differs"
+        if same_version:
+            assert a["sha256"] == b["sha256"], f"figure {i}'s SVG differs"
+
+
+def test_grid_covers_the_report():
+    page = (DATA / "page.html").read_text(encoding="utf-8")
+    for needle in (
+        "Markov break",
+        "more features, chosen less often",
+        "Selector warnings",
+        "Failed runs",
+        "frogger — demos: best",
+        "[frogger-all]",
+        "(log scale)",
+    ):
+        assert needle in page
+    figures = json.loads((DATA / "figures.json").read_text(encoding="utf-8"))["figures"]
+    assert len(figures) > 15
+
+
+@pytest.mark.parametrize("k", [0, 1, 2, 3, 10, 25])
+def test_curve_bands_equal_mean_ci_column_by_column(k):
+    rng = np.random.default_rng(k)
+    mat = rng.standard_normal((k, 40)) * rng.uniform(0.1, 1e4)
+    mat[:, :3] = np.nan  # before the first point of every curve
+    if k:
+        mat[0, 5] = np.nan  # one curve starts later
+    mean, low, high, n = stats._columns_ci(mat, 0.95)
+    for i in range(mat.shape[1]):
+        iv = stats.mean_ci(mat[:, i], 0.95)
+        got = (mean[i], low[i], high[i], n[i])
+        assert np.array_equal(got, (iv.mean, iv.low, iv.high, iv.n), equal_nan=True), i
+
+
+def _jobs() -> list[FigureJob]:
+    curves = {
+        "a": [[{"episodes": 0, "steps": 0, "metric": 0.0, "policy_size": 1}] * 2] * 2,
+        "b": [[{"episodes": e, "steps": 9 * e, "metric": e / 4, "policy_size": e} for e in (0, 4)]],
+    }
+    return [
+        FigureJob(plot_learning_curves, f"k{i}", kwargs={"curves": curves, "x": x})
+        for i, x in enumerate(["episodes", "steps", "episodes", "steps"])
+    ]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux")
+def test_figures_drawn_in_workers_equal_those_drawn_here():
+    jobs = _jobs()
+    assert figures_mod._in_pool(jobs, 2) == [figures_mod.draw(j) for j in jobs]
+
+
+def test_figures_drawn_here_when_the_pool_fails(monkeypatch):
+    def no_pool(jobs, workers):
+        raise OSError("fork: resource temporarily unavailable")
+
+    monkeypatch.setattr(figures_mod, "workers_for", lambda n: 2)
+    monkeypatch.setattr(figures_mod, "_in_pool", no_pool)
+    jobs = _jobs()
+    assert figures_mod.draw_all(jobs) == [figures_mod.draw(j) for j in jobs]
+
+
+if __name__ == "__main__":
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = outputs(grid(), Path(tmp))
+    DATA.mkdir(parents=True, exist_ok=True)
+    for name, text in out.items():
+        (DATA / name).write_text(text, encoding="utf-8")
+    print(f"wrote {len(out)} files to tests/data/report_equivalence/", file=sys.stderr)
