@@ -166,10 +166,12 @@ def test_paper_suite_table_1():
     assert len({s.seed for s in full}) == 10
     assert {s.demos for s in full} == {"all"} and {s.demo_episodes for s in full} == {23}
     sarsa = [s for s in full if s.solver == "sarsa-lambda"]
-    assert {s.budget["episodes"] for s in sarsa} == {5000}
+    assert {s.budget["episodes"] for s in sarsa} == {50000}
+    assert {s.solver_params["lam"] for s in sarsa} == {0.95}  # the sweep's choice
     quick = expand(suite, "quick", {"domain": "pong"})
-    assert len(quick) < len(full)
-    assert all(s.scale == "quick" and s.timeout for s in quick)
+    assert len(quick) < len(full) and len({s.seed for s in quick}) == 5
+    # a run time limit only stops a hung run: none a slow machine could hit
+    assert all(s.scale == "quick" and s.timeout >= 3600 for s in quick)
 
 
 # -- compare -----------------------------------------------------------------------------------

@@ -86,7 +86,12 @@ def test_package_data_is_inside_the_package():
         if p.suffix in (".toml", ".j2", ".jinja", ".jinja2", ".html")
         and p.name not in ("pyproject.toml", "tox.ini")
     ]
-    outside = [str(p) for p in data if p.parts[0] not in ("afd_bench", "examples")]
+    # test fixtures (recorded outputs under tests/data/) are not package data
+    outside = [
+        str(p)
+        for p in data
+        if p.parts[0] not in ("afd_bench", "examples") and p.parts[:2] != ("tests", "data")
+    ]
     assert outside == [], f"package data outside afd_bench/: {outside}"
     package = importlib.resources.files("afd_bench")
     assert package.joinpath("suites", "paper.toml").is_file()
