@@ -10,8 +10,9 @@ The tree (``tree="cart"``, the default) is the entropy tree of
 scikit-learn's ``DecisionTreeClassifier(criterion="entropy")`` -- CART, not Quinlan's C4.5 --
 with ties broken by column order and pre-pruning by a significance test (``split_alpha``).
 
-``tree="c45"`` uses ``afd_bench.trees.C45Classifier`` through fit/predict instead (every
-candidate is evaluated; ``fast`` does not apply).
+``tree="c45"`` grows ``afd_bench.trees.C45Classifier``'s trees instead, through the compiled
+grower of :func:`afd_bench.trees.c45.correct_predictions` (the same trees; every candidate is
+evaluated; ``fast`` does not apply).
 
 **Relative accuracy.**  Accuracy is pooled over the folds (correct / all test predictions).
 ``gain(S) = acc(S) - acc_majority``, where ``acc_majority`` is the pooled accuracy of always
@@ -28,9 +29,8 @@ there is no relative accuracy to judge a drop by.  The last feature is never dro
 in every round, the *same integers* -- the correct test predictions per fold of the current
 set and of each candidate's drop -- so the costs, choices, trace (but ``evaluations`` and
 ``seconds``) and subset are identical, and the tests compare both paths on many problems.  It
-re-grows only what a drop can change: with the default pre-pruning a 17,000 x 306 table takes
-about a minute (``benchmarks/bench_c45_greedy.py``) and a 1,500 x 15 one is 18x faster than
-the plain path.
+re-grows only what a drop can change, in compiled code (``benchmarks/bench_selection.py`` and
+``bench_c45_greedy.py`` time it).
 
 **Repeated cross-validation** (``repeats``).  One 10-fold split of a small demo set is a
 noisy judge: on one teacher's 700-1,300 samples the drop that scores best among hundreds
@@ -71,7 +71,7 @@ from afd_bench.trees import (
     plain_candidates,
     remote_round,
 )
-from afd_bench.trees.c45 import C45Classifier
+from afd_bench.trees.c45 import C45Classifier, correct_predictions
 from afd_bench.validation import is_integer, rank_codes
 
 #: ``repeats="auto"``: repeat the cross-validation until a subset's score pools about this many
@@ -85,8 +85,7 @@ def _fit_predict(
 ) -> np.ndarray:
     out = np.zeros(len(folds), dtype=np.int64)
     for k, (tr, te) in enumerate(folds):
-        model = clone(est).fit(X[np.ix_(tr, cols)], y[tr])
-        out[k] = np.count_nonzero(model.predict(X[np.ix_(te, cols)]) == y[te])
+        out[k] = correct_predictions(est, X[np.ix_(tr, cols)], y[tr], X[np.ix_(te, cols)], y[te])
     return out
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from afd_bench.hookspecs import hookimpl
-from afd_bench.selectors.information import mutual_information
+from afd_bench.selectors.information import ColumnInformation, mutual_information
 from afd_bench.selectors.ranking import RankingSelector
 
 
@@ -71,6 +71,7 @@ class MRMRSelector(RankingSelector):
             raise ValueError(f"scheme must be 'MID' or 'MIQ', got {self.scheme!r}")
         p = X.shape[1]
         relevance = mutual_information(X, y)
+        among = ColumnInformation(X)
         limit = p if self.max_features is None else min(p, int(self.max_features))
         redundancy = np.zeros(p)
         chosen: list[int] = []
@@ -88,7 +89,7 @@ class MRMRSelector(RankingSelector):
             chosen.append(j)
             score_at_pick.append(float(crit[j]))
             remaining[j] = False
-            redundancy += mutual_information(X, X[:, j])
+            redundancy += among.with_column(j)
         rest = [int(i) for i in np.flatnonzero(remaining)]
         return np.asarray(chosen + rest), np.asarray(score_at_pick + [0.0] * len(rest))
 

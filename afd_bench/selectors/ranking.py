@@ -5,6 +5,8 @@ features give a cross-validated decision-tree accuracy within ``tol`` relative a
 the best of all features and the prefixes scored, looking ``lookahead`` prefixes past the
 cut (see ``afd_bench.selectors.scoring.smallest_prefix``; ``"auto"``, the default, looks
 ``ceil(sqrt(p))`` further, at least 2: ``resolve_lookahead``).  Folds are grouped by episode.
+The trees are scikit-learn's entropy CART, grown without scikit-learn by
+:class:`afd_bench.trees.cart.CartCV` where it reproduces them (integer codes), else by it.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from afd_bench.selectors.scoring import (
     resolve_lookahead,
     smallest_prefix,
 )
+from afd_bench.trees.cart import CartCV
 
 
 class RankingSelector(DemoSelector):
@@ -45,11 +48,19 @@ class RankingSelector(DemoSelector):
                 self.random_state, min_samples_leaf=self.min_samples_leaf, max_depth=self.max_depth
             )
 
+        # the same trees, grown by CartCV without scikit-learn where it can (see trees.cart)
+        cart = CartCV(X, y, folds, self.random_state, self.min_samples_leaf, self.max_depth)
+
+        def score(features):
+            if cart.usable:
+                return cart.accuracy(features)
+            return cv_accuracy(X, y, features, folds, make)
+
         base = majority_accuracy(y, folds)
-        full = cv_accuracy(X, y, range(X.shape[1]), folds, make)
+        full = score(range(X.shape[1]))
         k, prefixes = smallest_prefix(
             list(order),
-            lambda f: cv_accuracy(X, y, f, folds, make),
+            score,
             full - base,
             self.tol,
             base,

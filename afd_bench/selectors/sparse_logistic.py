@@ -17,7 +17,8 @@ a pass over every column per epoch and needs hundreds of epochs at weak penaltie
   free) but decouples the intercept; the loss is majorised by Böhning's bound (the Hessian of
   the multinomial log-loss is at most ``I / 2``; Krishnapuram et al. 2005, "Sparse multinomial
   logistic regression"), so each step is a lasso in the fixed Gram matrix of the working set,
-  solved by scikit-learn's coordinate descent (``enet_path`` with the Gram precomputed).  The
+  solved by scikit-learn's coordinate descent (the solver ``enet_path`` runs with the Gram
+  precomputed, called directly).  The
   steps are accelerated (FISTA with adaptive restart) and the bound is scaled down while the
   loss still lies under it.
 
@@ -36,7 +37,7 @@ import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve
 from sklearn import config_context
 from sklearn.exceptions import ConvergenceWarning
-from sklearn.linear_model import enet_path
+from sklearn.linear_model import _cd_fast, enet_path
 from threadpoolctl import threadpool_limits
 
 #: loosest relative duality-gap tolerance and the sweep cap of each coordinate-descent lasso;
@@ -122,7 +123,7 @@ class _GramLasso:
     """``argmin_V <G, V - W> + h/2 sum_k (V - W)_k' M (V - W)_k + lam |V|_1``, per class.
 
     scikit-learn's lasso in Gram form, ``1/2 v'Av - q'v + 1/2 y'y`` with ``A = hM`` and
-    ``q = hMW - G``, solved by its coordinate descent (``enet_path`` with the Gram
+    ``q = hMW - G``, solved by its coordinate descent (as ``enet_path`` with the Gram
     precomputed).  That solver reads the design only for its shape and the target only for
     ``y'y``, the scale of its duality gap, which is set to ``q'A^+q`` (what the unpenalised
     quadratic can gain), so ``gap_tol`` is relative.
@@ -142,23 +143,65 @@ class _GramLasso:
         scale = np.maximum((Q * cho_solve(self.factor, Q)).sum(axis=0) / h, 0.0)
         QT = np.ascontiguousarray(Q.T)
         out = np.empty_like(W)
-        with warnings.catch_warnings(), config_context(skip_parameter_validation=True):
+        with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             for k in range(W.shape[1]):
-                _, coefs, _ = enet_path(
-                    self.shape,
-                    np.sqrt(scale[k : k + 1]),
-                    l1_ratio=1.0,
-                    alphas=[lam],
-                    precompute=A,
-                    Xy=QT[k],
-                    coef_init=W[:, k].copy(),
-                    check_input=False,
-                    max_iter=CD_MAX_ITER,
-                    tol=gap_tol,
-                )
-                out[:, k] = coefs[:, 0]
+                out[:, k] = _lasso_gram(A, QT[k], np.sqrt(scale[k : k + 1]), lam, W[:, k], gap_tol)
         return out
+
+
+def _lasso_enet_path(A, q, y, lam, w0, gap_tol):
+    """scikit-learn's lasso ``enet_path`` with the Gram ``A`` and ``X'y = q`` (one row)."""
+    with config_context(skip_parameter_validation=True):
+        _, coefs, _ = enet_path(
+            np.zeros((1, len(A))),
+            y,
+            l1_ratio=1.0,
+            alphas=[lam],
+            precompute=A,
+            Xy=q,
+            coef_init=w0.copy(),
+            check_input=False,
+            max_iter=CD_MAX_ITER,
+            tol=gap_tol,
+        )
+    return coefs[:, 0]
+
+
+def _lasso_direct(A, q, y, lam, w0, gap_tol):
+    """The coordinate descent ``_lasso_enet_path`` runs, called with the same arguments."""
+    w, _, _, _ = _cd_fast.enet_coordinate_descent_gram(
+        w0.copy(), lam * 1.0 * 1, lam * (1.0 - 1.0) * 1, A, q, y, CD_MAX_ITER, gap_tol,
+        np.random.mtrand._rand, False, False, True,
+    )  # fmt: skip
+    return w
+
+
+def _lasso_gram(A, q, y, lam, w0, gap_tol):
+    """``_lasso_direct`` where it gives what ``_lasso_enet_path`` gives, else the latter.
+
+    The direct call skips ``enet_path``'s checks (which cost more than the solve); whether
+    this scikit-learn's ``enet_path`` passes the same arguments is checked once, on a small
+    problem, bit for bit.
+    """
+    global _DIRECT
+    if _DIRECT is None:
+        rng = np.random.default_rng(0)
+        B = rng.normal(size=(12, 6))
+        A0, q0, w00 = B.T @ B, rng.normal(size=6), np.zeros(6)
+        y0 = np.array([3.0])
+        try:
+            same = np.array_equal(
+                _lasso_direct(A0, q0, y0, 0.5, w00, 1e-9),
+                _lasso_enet_path(A0, q0, y0, 0.5, w00, 1e-9),
+            )
+        except (TypeError, ValueError, AttributeError):
+            same = False
+        _DIRECT = same
+    return (_lasso_direct if _DIRECT else _lasso_enet_path)(A, q, y, lam, w0, gap_tol)
+
+
+_DIRECT: bool | None = None  # set by the first call of _lasso_gram
 
 
 def _solve_block(Zc, y, w, lam, W, c, tol, max_iter):

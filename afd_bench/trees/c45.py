@@ -53,12 +53,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.base import BaseEstimator, ClassifierMixin, clone
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from afd_bench.trees.c45_grow import Grower, Node
-from afd_bench.trees.c45_prune import Pruner
+import afd_bench.trees.c45_kernel as c45_kernel
+import afd_bench.trees.c45_prune_kernel as c45_prune_kernel
+from afd_bench.trees.c45_grow import Grower, Node, _xlog2x
+from afd_bench.trees.c45_prune import Pruner, _coefficient, _deviate
 
 _DIRECT_MAX = 1 << 15  # largest code used as it is
 VARIANTS = ("j48", "c4.5")
@@ -327,3 +329,51 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
             return leaf_text(0)
         walk(0, 0)
         return "\n".join(lines)
+
+
+def correct_predictions(
+    est: C45Classifier, X_train: Any, y_train: Any, X_test: Any, y_test: Any
+) -> int:
+    """How many of ``est.fit(X_train, y_train).predict(X_test)`` equal ``y_test``.
+
+    Non-negative integer codes (below the direct-code limit) take the compiled grower and
+    pruner of :mod:`afd_bench.trees.c45_kernel` and :mod:`afd_bench.trees.c45_prune_kernel`,
+    which build the tree ``fit`` builds; anything else is fitted by ``est`` itself.
+    """
+    est._check_params()
+    X_train, X_test = np.asarray(X_train), np.asarray(X_test)
+    direct = (
+        np.issubdtype(X_train.dtype, np.integer)
+        and np.issubdtype(X_test.dtype, np.integer)
+        and X_train.ndim == 2
+        and len(X_train) > 0
+        and X_train.shape[1] > 0
+        and int(X_train.min()) >= 0
+        and int(X_train.max()) < _DIRECT_MAX
+    )
+    if not direct:
+        model = clone(est).fit(X_train, y_train)
+        return int(np.count_nonzero(model.predict(X_test) == np.asarray(y_test)))
+    classes, y_codes = np.unique(np.asarray(y_train), return_inverse=True)
+    y_codes = y_codes.ravel().astype(np.int64)
+    found = np.searchsorted(classes, np.asarray(y_test))
+    found = np.clip(found, 0, len(classes) - 1)
+    y_test_codes = np.where(classes[found] == np.asarray(y_test), found, -1).astype(np.int64)
+    codes = X_train.astype(np.int64)
+    n_values = (codes.max(axis=0) + 1).astype(np.int64)
+    variant = VARIANTS.index(est.variant)
+    xlx = _xlog2x(np.arange(len(codes) + 1, dtype=np.float64))
+    max_depth = -1 if est.max_depth is None else int(est.max_depth)
+    tree, dist, errors = c45_kernel.grow(
+        codes, y_codes, len(classes), n_values, int(est.min_samples_leaf), max_depth, variant, xlx
+    )
+    if est.confidence is not None:
+        cf = float(est.confidence)
+        z = _deviate(cf) if variant == 0 else 0.0
+        coeff = _coefficient(cf) if variant == 1 else 0.0
+        c45_prune_kernel.prune(
+            tree, dist, errors, codes, y_codes, len(classes), cf, z, variant, coeff,
+            bool(est.subtree_raising),
+        )  # fmt: skip
+    test = np.where(X_test >= 0, X_test, -1).astype(np.int64)
+    return int(c45_prune_kernel.predict_correct(tree, test, n_values, y_test_codes))

@@ -35,11 +35,16 @@ reproducible (IEEE 754), and the tests compare both paths on many problems.  It 
    from ``S`` re-grows only those subtrees, only in the kept trees that use ``f``.
 3. The trees of a fold share a memo of nodes (a node's samples are fixed by its path), so each
    node's best splits are computed once.
+4. The memo is walked by compiled code (:mod:`afd_bench.trees.entropy_walk`, scores in
+   :mod:`afd_bench.trees.entropy_kernel`, the same operations as ``TreeData``'s): a node's
+   class counts are counted for its smaller child only (the other is the node's minus it),
+   only for columns not constant at its parent, and from the codes that differ from their
+   column's most frequent one; large nodes keep their counts between walks, for the splits
+   later drops make there.
 
-The fewer features the trees use, the less work is left: with the default pre-pruning a
-17,000 x 306 table takes about a minute (``benchmarks/bench_c45_greedy.py``) and a 1,500 x 15
-one is 18x faster than the plain path; with ``split_alpha=None`` the unpruned trees use most
-features and the fast path is still exact but saves little (1.3x on the 1,500 x 15 table).
+The fewer features the trees use, the less work is left; with ``split_alpha=None`` the
+unpruned trees use most features and the fast path is still exact but saves less
+(``benchmarks/bench_c45_greedy.py`` and ``bench_selection.py`` measure both).
 """
 
 from __future__ import annotations
@@ -48,6 +53,9 @@ from typing import Any
 
 import numpy as np
 from scipy.stats import chi2
+
+import afd_bench.trees.entropy_kernel as ek
+import afd_bench.trees.entropy_walk as ew
 
 _TOP = 8  # features remembered per memo node, best first
 Folds = list[tuple[np.ndarray, np.ndarray]]
@@ -76,17 +84,52 @@ class TreeData:
             m = max(sum(len(np.unique(X[:, j])) - 1 for j in range(X.shape[1])), 1)
             self.gcrit = chi2.isf(split_alpha / m, np.maximum(np.arange(n_classes + 1) - 1, 1))
         self.cols = np.zeros(0, dtype=np.intp)
-        self.XK = np.zeros((len(y), 0), dtype=np.intp)
+        self._XK: np.ndarray | None = None
+        self.XK32 = np.zeros((len(y), 0), dtype=np.int32)
+        self.sparse: tuple[np.ndarray, ...] = ()
+        self.XT = np.ascontiguousarray(X.T, dtype=np.int32)  # a column per row: for splits
+        self._data: tuple[Any, ...] | None = None
+        self._version = 0  # of the histogram columns
         self.n_hist = 0  # histograms computed: the costly step, reported as "evaluations"
 
     def compact(self, allowed: np.ndarray) -> None:
         """Histogram columns: the allowed ones (re-packed once a quarter have gone)."""
-        cols = np.flatnonzero(allowed)
-        if len(self.cols) and np.isin(cols, self.cols).all() and 4 * len(cols) > 3 * len(self.cols):
+        n_allowed = int(np.count_nonzero(allowed))
+        kept = int(np.count_nonzero(allowed[self.cols]))
+        if len(self.cols) and kept == n_allowed and 4 * n_allowed > 3 * len(self.cols):
             return
+        cols = np.flatnonzero(allowed)
         self.cols = cols
-        off = np.arange(len(cols), dtype=np.intp) * (self.V * self.C)
-        self.XK = self.X[:, cols].astype(np.intp) * self.C + off
+        off = np.arange(len(cols), dtype=np.int32) * (self.V * self.C)
+        self.XK32 = self.X[:, cols].astype(np.int32) * self.C + off
+        self._XK: np.ndarray | None = None
+        self._version += 1
+        # by row, the keys of the codes other than their column's most frequent one
+        codes = self.X[:, cols]
+        modes = np.array([np.bincount(c).argmax() if len(c) else 0 for c in codes.T], np.int64)
+        other = codes != modes
+        ptr = np.concatenate([[0], np.cumsum(other.sum(axis=1))]).astype(np.int64)
+        self.sparse = (ptr, self.XK32[other], modes)
+
+    @property
+    def XK(self) -> np.ndarray:
+        """``XK32`` as ``intp`` keys for ``np.bincount`` (made on first use after a re-pack)."""
+        if self._XK is None:
+            self._XK = self.XK32.astype(np.intp)
+        return self._XK
+
+    def kernel_data(self, top: int) -> tuple[Any, ...]:
+        """The arrays the compiled walk reads (see :mod:`afd_bench.trees.entropy_kernel`)."""
+        key = (self._version, top)
+        if self._data is None or self._data[0] != key:
+            depth = -1 if self.max_depth is None else int(self.max_depth)
+            keep = max(256, len(self.y) // 32)  # nodes whose counts are kept between walks
+            params = np.array([self.V, self.C, self.msl, depth, top, keep], dtype=np.int64)
+            y = self.y.astype(np.int64, copy=False)
+            cols = self.cols.astype(np.int64, copy=False)
+            data = (self.XT, self.XK32, y, cols, params, self.nlogn, self.gcrit, *self.sparse)
+            self._data = (key, data)
+        return self._data[1]
 
     def hist(self, tr: np.ndarray) -> np.ndarray:
         """Class counts per (column, code) of the samples ``tr``: shape (cols, V, C)."""
@@ -174,134 +217,135 @@ def grow(
     return correct, np.unique(np.asarray(used, dtype=np.intp))
 
 
-class _Node:
-    __slots__ = ("tr", "te", "depth", "tot", "correct", "leaf", "js", "ts", "more", "kids", "H")
-
-    def __init__(
-        self, d: TreeData, tr: np.ndarray, te: np.ndarray, depth: int, H: np.ndarray | None = None
-    ):
-        self.tr, self.te, self.depth = tr, te, depth
-        self.tot = np.bincount(d.y[tr], minlength=d.C)
-        self.correct = d.leaf_correct(self.tot, te)  # if it is a leaf
-        self.leaf = d.static_leaf(self.tot, depth)
-        self.js: list[int] | None = None
-        self.ts: list[int] = []
-        self.more = False
-        self.kids: dict[int, tuple[_Node, _Node]] = {}
-        self.H = None if self.leaf else H
-
-
 class _View:
-    """One fold tree in preorder: nodes, split features (-1: leaf), leaf scores, subtree ends."""
+    """One fold tree in preorder, with its subtree ends, uses per feature and test score.
 
-    __slots__ = ("nodes", "feat", "corr", "end", "counts", "correct")
+    ``rows`` holds (memo node, split feature or -1 at a leaf, leaf score) per node.
+    """
 
-    def __init__(self, nodes: list[_Node], feat: list[int], corr: list[int], p: int):
-        self.nodes, self.feat, self.corr = nodes, np.asarray(feat), np.asarray(corr)
-        end = [0] * len(feat)
-        for i in range(len(feat) - 1, -1, -1):  # left child at i+1, right child at end[i+1]
-            end[i] = i + 1 if feat[i] < 0 else end[end[i + 1]]
-        self.end = end
-        self.counts = np.bincount(self.feat[self.feat >= 0], minlength=p)
-        self.correct = int(self.corr.sum())
+    __slots__ = ("rows", "end", "counts", "correct")
+
+    def __init__(self, rows, end, counts, correct):
+        self.rows, self.end, self.counts, self.correct = rows, end, counts, int(correct)
 
 
 class FoldTrees:
     """The trees of one fold -- of the current set, and of each used feature's drop.
 
     Trees are walked through a memo of nodes; dropping a feature ``f`` from a tree re-walks
-    only the subtrees under its topmost ``f`` splits (nothing else can change).
+    only the subtrees under its topmost ``f`` splits (nothing else can change).  The memo is
+    a set of arrays walked by compiled code (:mod:`afd_bench.trees.entropy_walk`); a node
+    remembers its ``_TOP`` best features and is re-ranked from its samples when they are
+    all gone.
     """
 
     def __init__(self, d: TreeData, tr: np.ndarray, te: np.ndarray):
         self.d = d
-        self.root = _Node(d, tr, te, 0)
+        self.top = int(_TOP)
+        n, C = len(d.y), d.C
+        node = np.zeros((1024, ek.N_FIELDS), dtype=np.int64)
+        index = np.uint16 if n <= 2**16 else np.int32  # sample numbers
+        trpool = np.zeros(16 * len(tr) + 16, dtype=index)
+        tepool = np.zeros(16 * len(te) + 16, dtype=index)
+        trpool[: len(tr)], tepool[: len(te)] = tr, te
+        node[0, ek.TR_LEN], node[0, ek.TE_LEN] = len(tr), len(te)
+        meta = np.zeros(ek.N_COUNTERS, dtype=np.int64)
+        meta[ek.M_NODES], meta[ek.M_TR], meta[ek.M_TE] = 1, len(tr), len(te)
+        self.m: list[np.ndarray] = [
+            node,
+            np.zeros((1024, C), dtype=np.int64),  # class counts per node
+            np.zeros((1024, 4), dtype=np.int64),  # children per feature, a list per node
+            trpool,
+            tepool,
+            np.zeros(64 * self.top, dtype=np.int32),  # remembered features
+            np.zeros(64 * self.top, dtype=np.int32),  # and their thresholds
+            np.zeros((0, 0), dtype=np.int32),  # histograms, one row per slot
+            np.zeros(1, dtype=np.int64),  # free slots (count, then ids)
+            meta,
+            np.zeros((0, 0), dtype=np.int64),  # per slot: its non-constant columns
+            np.zeros(0, dtype=np.int64),  # and how many
+            np.zeros((0, 3), dtype=np.int64),  # per slot: owner, state, last use
+        ]
+        self._slots(64 + (128 if len(tr) >= 4096 else 32))  # room to keep large nodes' counts
+        data = d.kernel_data(self.top)
+        ek.init_node(0, node, self.m[1], trpool, tepool, d.y, 0, data[4], d.nlogn, d.gcrit,
+                     np.zeros(C))  # fmt: skip
+        self._work: tuple[np.ndarray, ...] | None = None
         self.S: np.ndarray = np.zeros(0, dtype=bool)
         self.cur: _View | None = None
         self.views: dict[int, _View] = {}
+        self._uses = np.zeros(0, dtype=bool)  # features some kept tree splits on
+        self._res = np.zeros(0, dtype=np.int64)  # the last round's result
 
     def __getstate__(self) -> dict[str, Any]:  # shipped to joblib workers without the data
         return {k: v for k, v in self.__dict__.items() if k != "d"}
 
-    def _rank(self, nd: _Node, basis: np.ndarray) -> None:
-        if nd.H is None:
-            nd.H = self.d.hist(nd.tr)
-        js, ts = self.d.ranking(nd.H, nd.tot, basis)
-        nd.js, nd.ts, nd.more = js[:_TOP].tolist(), ts[:_TOP].tolist(), len(js) > _TOP
+    def _slots(self, count: int) -> None:
+        """``count`` free histogram slots of the current width (none is in use between calls)."""
+        ncols = len(self.d.cols)
+        dtype = np.uint16 if len(self.d.y) < 2**16 else np.int32  # counts of at most n
+        self.m[7] = np.zeros((count, ncols * self.d.V * self.d.C), dtype=dtype)
+        self.m[8] = np.concatenate([[count], np.arange(count)]).astype(np.int64)
+        self.m[10] = np.zeros((count, ncols), dtype=np.int64)
+        self.m[11] = np.zeros(count, dtype=np.int64)
+        self.m[12] = np.zeros((count, 3), dtype=np.int64)
+        self.m[0][: self.m[9][ek.M_NODES], ek.HSLOT] = -1
 
-    def _best(self, nd: _Node, allowed: np.ndarray) -> tuple[int, int] | None:
-        if nd.js is None:
-            self._rank(nd, self.S)
-        for _pass in range(2):
-            for j, t in zip(nd.js, nd.ts, strict=True):  # type: ignore[arg-type]
-                if allowed[j]:
-                    return j, t
-            if not nd.more:
-                return None
-            if _pass == 0:  # the remembered features are gone: re-rank over the current set
-                self._rank(nd, self.S)
-        js, ts = self.d.ranking(nd.H, nd.tot, allowed)  # type: ignore[arg-type]
-        return (int(js[0]), int(ts[0])) if len(js) else None
+    def _enlarge(self, status: int) -> None:
+        m = self.m
+        if status == ek.FULL_SLOTS:
+            self._slots(2 * len(m[7]))
+            return
+        self._slots(len(m[7]))  # an interrupted walk leaves histograms behind: free them
+        grow = {ek.FULL_NODES: (0, 1), ek.FULL_KIDS: (2,), ek.FULL_TR: (3,), ek.FULL_TE: (4,),
+                ek.FULL_RK: (5, 6)}[status]  # fmt: skip
+        for k in grow:
+            self._grow(k, len(m[k]))
 
-    def _kids(self, nd: _Node, j: int, t: int) -> tuple[_Node, _Node]:
-        kids = nd.kids.get(j)
-        if kids is None:
-            d, X = self.d, self.d.X
-            lt, le = X[nd.tr, j] <= t, X[nd.te, j] <= t
-            tr_l, tr_r = nd.tr[lt], nd.tr[~lt]
-            H_l = H_r = None
-            if nd.H is not None:  # histogram subtraction: count the smaller child only
-                if len(tr_l) <= len(tr_r):
-                    H_l = d.hist(tr_l)
-                    H_r = nd.H - H_l
-                else:
-                    H_r = d.hist(tr_r)
-                    H_l = nd.H - H_r
-            kids = (
-                _Node(d, tr_l, nd.te[le], nd.depth + 1, H_l),
-                _Node(d, tr_r, nd.te[~le], nd.depth + 1, H_r),
-            )
-            nd.kids[j] = kids
-        nd.H = None
-        return kids
+    def _grow(self, k: int, extra: int) -> None:
+        old = self.m[k]
+        new = np.empty((len(old) + extra, *old.shape[1:]), dtype=old.dtype)
+        new[: len(old)] = old
+        self.m[k] = new
 
-    def _walk(self, start: _Node, allowed: np.ndarray, out: tuple[list, list, list]) -> None:
-        """Append the preorder of the subtree grown from ``start`` on ``allowed`` to ``out``."""
-        nodes, feat, corr = out
-        stack = [start]
-        while stack:
-            nd = stack.pop()
-            best = None if nd.leaf else self._best(nd, allowed)
-            nodes.append(nd)
-            if best is None:
-                nd.H = None
-                feat.append(-1)
-                corr.append(nd.correct)
-                continue
-            feat.append(best[0])
-            corr.append(0)
-            left, right = self._kids(nd, *best)
-            stack += (right, left)
+    def _reserve(self) -> None:
+        """Room for a typical call, so that walks are seldom interrupted and repeated."""
+        m, meta = self.m, self.m[9]
+        wanted = (
+            (0, meta[ek.M_NODES], 4096),
+            (1, meta[ek.M_NODES], 4096),
+            (2, meta[ek.M_KIDS], 2048),
+            (3, meta[ek.M_TR], 8 * m[0][0, ek.TR_LEN] + 16),
+            (4, meta[ek.M_TE], 8 * m[0][0, ek.TE_LEN] + 16),
+            (5, meta[ek.M_RK], 2048 * self.top),
+            (6, meta[ek.M_RK], 2048 * self.top),
+        )
+        for k, used, margin in wanted:
+            if len(m[k]) - used < margin:
+                self._grow(k, max(len(m[k]), 2 * margin))
+
+    def _call(self, kernel: Any, *args: Any) -> _View:
+        data = self.d.kernel_data(self.top)
+        ncols = len(self.d.cols)
+        if self.m[10].shape[1] != ncols or self._work is None:
+            self._slots(len(self.m[7]))
+            C = self.d.C
+            self._work = (np.zeros(C), np.zeros(ncols, np.int64), np.zeros(ncols, np.int64),
+                          np.zeros(ncols))  # fmt: skip
+        work = self._work
+        self._reserve()
+        before = int(self.m[9][ek.M_HIST])
+        while True:
+            status, view = kernel(*args, tuple(self.m), data, work)
+            if status == ek.OK:
+                break
+            self._enlarge(status)
+        self.d.n_hist += int(self.m[9][ek.M_HIST]) - before
+        return _View(*view)
 
     def _without(self, view: _View, f: int, g: int) -> _View:
         """``view``'s tree re-grown under its topmost ``f`` splits on the current set - ``g``."""
-        allowed = self.S.copy()
-        allowed[g] = False
-        out: tuple[list, list, list] = ([], [], [])
-        nodes, feat, corr = out
-        last = 0
-        for i in np.flatnonzero(view.feat == f).tolist():
-            if i < last:
-                continue  # inside a subtree already re-grown
-            nodes += view.nodes[last:i]
-            feat += view.feat[last:i].tolist()
-            corr += view.corr[last:i].tolist()
-            self._walk(view.nodes[i], allowed, out)
-            last = view.end[i]
-        nodes += view.nodes[last:]
-        feat += view.feat[last:].tolist()
-        corr += view.corr[last:].tolist()
-        return _View(nodes, feat, corr, len(allowed))
+        return self._call(ew.without, view.rows, view.end, f, g, self.S)
 
     def round(self, S: np.ndarray) -> np.ndarray:
         """Correct test predictions of each feature's drop from ``S`` (last entry: of ``S``).
@@ -310,9 +354,10 @@ class FoldTrees:
         """
         if self.cur is None:
             self.S = S.copy()
-            out: tuple[list, list, list] = ([], [], [])
-            self._walk(self.root, self.S, out)
-            self.cur = _View(*out, len(S))
+            self.cur = self._call(ew.grow_view, 0, self.S)
+        elif not (self._uses & ~S).any():  # no kept tree uses a dropped feature: no change
+            self.S &= S
+            return self._res
         for f in np.flatnonzero(self.S & ~S).tolist():
             if self.cur.counts[f] and f not in self.views:
                 self.views[f] = self._without(self.cur, f, f)
@@ -329,19 +374,16 @@ class FoldTrees:
             if g not in self.views:
                 self.views[g] = self._without(self.cur, g, g)
         res = np.full(len(S) + 1, self.cur.correct, dtype=np.int64)
+        self._uses = self.cur.counts > 0
         for g, view in self.views.items():
             res[g] = view.correct
+            self._uses |= view.counts > 0
+        self._res = res
         return res
 
     def prune(self) -> None:
         """Forget memo branches that split on dropped features (they can never recur)."""
-        stack = [self.root]
-        while stack:
-            nd = stack.pop()
-            for j in [j for j in nd.kids if not self.S[j]]:
-                del nd.kids[j]
-            for kids in nd.kids.values():
-                stack += kids
+        ew.prune(self.m[0], self.m[2], self.m[9], self.S)
 
 
 def remote_round(fold: FoldTrees, d: TreeData, S: np.ndarray) -> tuple[FoldTrees, np.ndarray, int]:
