@@ -102,7 +102,9 @@ def render_svg(
         # Lay out once, then save without a layout engine: ``savefig`` would otherwise draw
         # the whole figure an extra time (rendering switched off) just to run the layout.
         # The positions, and so the SVG, are the same.
-        fig.get_layout_engine().execute(fig)
+        engine = fig.get_layout_engine()
+        if engine is not None:
+            engine.execute(fig)
         fig.set_layout_engine(None)
         buf = io.StringIO()
         fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None})

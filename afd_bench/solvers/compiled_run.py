@@ -120,7 +120,7 @@ class CompiledRun:
         gamma, t = float(self.env.gamma), self.table
 
         def batch(start: int, episodes: int, steps_left: int, seed: int) -> tuple[int, int]:
-            return mc_batch(
+            return mc_batch(  # type: ignore[call-arg]  # a numba dispatcher
                 *self.args(), t.n, t.aux, gamma, exploring, epsilon, start, episodes,
                 steps_left, self.room, seed, self.rows, self.acts, self.rewards,
             )  # fmt: skip
@@ -134,7 +134,7 @@ class CompiledRun:
         gamma, t = float(self.env.gamma), self.table
 
         def batch(start: int, episodes: int, steps_left: int, seed: int) -> tuple[int, int]:
-            return q_batch(
+            return q_batch(  # type: ignore[call-arg]  # a numba dispatcher
                 *self.args(), t.n, gamma, alpha, *epsilon, t.init, exploring, start, episodes,
                 steps_left, self.room, seed,
             )  # fmt: skip
@@ -153,7 +153,7 @@ class CompiledRun:
         gamma, t = float(self.env.gamma), self.table
 
         def batch(start: int, episodes: int, steps_left: int, seed: int) -> tuple[int, int]:
-            return sarsa_batch(
+            return sarsa_batch(  # type: ignore[call-arg]  # a numba dispatcher
                 *self.args(), t.n, gamma, alpha, lam, *epsilon, t.init, replacing, cutoff,
                 start, episodes, steps_left, self.room, seed,
             )  # fmt: skip
@@ -174,7 +174,7 @@ class CompiledTablePolicy(GreedyTablePolicy):
         self.key = run.table.key
 
     def act(self, obs: np.ndarray) -> int:
-        q = self.table.values(self.table.key(obs))
+        q = self.run.table.values(self.run.table.key(obs))
         return 0 if q is None else int(np.argmax(q))
 
     def compiled_evaluation(self, seeds: Sequence[int]) -> Evaluation:
@@ -183,7 +183,7 @@ class CompiledTablePolicy(GreedyTablePolicy):
         returns = np.zeros(len(seeds_arr))
         success = np.zeros(len(seeds_arr), dtype=np.int64)
         state = run.kernel.new_state()
-        steps = evaluate_greedy(*run.args(state), seeds_arr, returns, success)
+        steps = evaluate_greedy(*run.args(state), seeds_arr, returns, success)  # type: ignore[call-arg]  # a numba dispatcher
         wins = tuple(bool(x) for x in success)
         rate = float(np.mean(wins)) if wins else None
         return Evaluation(

@@ -264,7 +264,7 @@ def grow(codes, y, C, n_values, m, max_depth, variant, xlx):
                     bigger = np.empty((2 * kpool.shape[0], C, F), dtype=np.int64)
                     bigger[: kpool.shape[0]] = kpool
                     for u in range(bigger.shape[0] - 1, kpool.shape[0] - 1, -1):
-                        kfree.append(u)
+                        kfree.append(np.int64(u))
                     kpool = bigger
                 kslot[w] = kfree.pop()
                 if t != big:

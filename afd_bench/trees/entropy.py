@@ -102,7 +102,7 @@ class TreeData:
         self.cols = cols
         off = np.arange(len(cols), dtype=np.int32) * (self.V * self.C)
         self.XK32 = self.X[:, cols].astype(np.int32) * self.C + off
-        self._XK: np.ndarray | None = None
+        self._XK = None
         self._version += 1
         # by row, the keys of the codes other than their column's most frequent one
         codes = self.X[:, cols]

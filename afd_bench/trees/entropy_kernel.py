@@ -144,11 +144,11 @@ def ranking(
             continue
         base = r * V * C
         L[:] = 0
-        NL = 0
+        NL = np.int64(0)
         best = -np.inf
         best_t = 0
         for t in range(V - 1):
-            here = 0
+            here = np.int64(0)
             for c in range(C):
                 x = np.int64(Hh[base + t * C + c])
                 L[c] += x
