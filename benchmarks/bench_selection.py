@@ -11,7 +11,8 @@ cache) and the best of ``--repeats`` further fits, wall and CPU seconds, and wha
 
 - Scaling (unless ``--no-scaling``): the same fits on the first 64 and 128 cells and on half
   and a quarter of the episodes (whole episodes, every teacher), for the selectors in
-  ``--scaling-selectors``.
+  ``--scaling-selectors``.  Fewer samples can take ``c45-greedy`` longer: below 5,000 it
+  repeats its cross-validation (``repeats="auto"``; the table shows how often).
 - Peer (unless ``--no-peer``): ONE backward step of mlxtend's ``SequentialFeatureSelector``
   over entropy trees -- what ``c45-greedy`` replaces -- measured on the key cells plus the
   first others up to ``--peer-features`` columns and extrapolated to all of them, as
@@ -91,8 +92,8 @@ def load(seed: int) -> Demos:
     )
 
 
-def fit_once(label: str, demos: Demos, seed: int) -> tuple[float, float, list[str]]:
-    """Wall and CPU seconds of one fit, and the chosen columns (names)."""
+def fit_once(label: str, demos: Demos, seed: int) -> tuple[float, float, list[str], Any]:
+    """Wall and CPU seconds of one fit, the chosen columns (names), c45-greedy's repeats."""
     name, params, stop = SETTINGS[label]
     sel = seed_selector(build("selector", name, dict(params)), np.random.SeedSequence(seed))
     if stop is not None:
@@ -111,11 +112,12 @@ def fit_once(label: str, demos: Demos, seed: int) -> tuple[float, float, list[st
         chosen = [names[j] for j in np.flatnonzero(sel.get_support())]
     except _Stop:
         chosen = ["(stopped after the first entry)"]
-    return time.perf_counter() - wall, time.process_time() - cpu, chosen
+    repeats = getattr(sel, "repeats_", None)
+    return time.perf_counter() - wall, time.process_time() - cpu, chosen, repeats
 
 
 def timed(label: str, demos: Demos, seed: int, repeats: int) -> dict[str, Any]:
-    first, first_cpu, chosen = fit_once(label, demos, seed)
+    first, first_cpu, chosen, cv_repeats = fit_once(label, demos, seed)
     again = [fit_once(label, demos, seed)[:2] for _ in range(repeats)]
     best = min(again) if again else (first, first_cpu)
     return {
@@ -127,6 +129,7 @@ def timed(label: str, demos: Demos, seed: int, repeats: int) -> dict[str, Any]:
         "chosen": chosen,
         "samples": len(demos.y),
         "features": demos.features_frame.shape[1],
+        "cv_repeats": cv_repeats,
     }
 
 
@@ -187,11 +190,15 @@ def peer_step(demos: Demos, width: int) -> dict[str, Any]:
 
 def table(rows: list[dict[str, Any]], title: str) -> None:
     print(f"\n{title}")
-    print(f"{'setting':38s} {'n':>6s} {'p':>4s} {'first s':>8s} {'best s':>8s} {'cpu s':>7s}")
+    print(
+        f"{'setting':38s} {'n':>6s} {'p':>4s} {'first s':>8s} {'best s':>8s} {'cpu s':>7s} "
+        f"{'CV repeats':>10s}"
+    )
     for r in rows:
+        reps = "" if r["cv_repeats"] is None else str(r["cv_repeats"])
         print(
             f"{r['setting']:38s} {r['samples']:6d} {r['features']:4d} {r['first_s']:8.2f} "
-            f"{r['best_s']:8.2f} {r['best_cpu_s']:7.2f}"
+            f"{r['best_s']:8.2f} {r['best_cpu_s']:7.2f} {reps:>10s}"
         )
 
 
