@@ -97,7 +97,7 @@ def mc_batch(
             rewards[t] = step(s, a)
             rows[t], acts[t] = r, a
             t += 1
-            if s[STATUS] != RUNNING:
+            if s[STATUS] != RUNNING or t == rows.size:  # a kernel past max_steps: cut here
                 break
         done += 1
         stamp = start + done  # marks this episode's first visits in ``aux`` (never 0)
