@@ -30,12 +30,9 @@ from afd_bench.domains.kernel import (
     seed_kernel,
 )
 from afd_bench.testing.contract import fail
+from afd_bench.testing.domain import _instance
 
 __all__ = ["check_kernel"]
-
-
-def _instance(obj: Any) -> Any:
-    return obj() if isinstance(obj, type) else obj
 
 
 def _lockstep(what: str, env: Domain, kernel: Kernel, seed: int, exploring: bool) -> int:
