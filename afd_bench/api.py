@@ -20,11 +20,12 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from afd_bench.compare import CompareSummary, compare
+from afd_bench.compare import CompareSummary, compare, suite_meta
 from afd_bench.dask_client import check_workers, connect
 from afd_bench.grid import expand, settings_from_assignments
 from afd_bench.lock import FolderLock
 from afd_bench.reports import write_html
+from afd_bench.reports.layout import suite_info
 from afd_bench.reports.tables import runs_table
 from afd_bench.store import Store
 from afd_bench.suites import load_suite
@@ -133,7 +134,13 @@ def run_grid(
                 _notify(progress, str(lock.took_over()))
             with Store(out) as store:
                 store.set_meta(
-                    "last_compare", {"suite": loaded.name, "scale": scale, "title": title}
+                    "last_compare",
+                    {
+                        "suite": loaded.name,
+                        "scale": scale,
+                        "title": title,
+                        "experiments": suite_meta(loaded),
+                    },
                 )
                 store.set_meta("last_grid", [s.to_json() for s in specs])
                 emit(
@@ -157,8 +164,11 @@ def run_grid(
                     max_memory=max_memory,
                 )
                 results = [r for r in (store.get(s.run_id) for s in specs) if r is not None]
+                layout = suite_info(store.meta())
             if report:
-                summary.report_path = write_html(results, out / "report.html", title=title)
+                summary.report_path = write_html(
+                    results, out / "report.html", title=title, suite=layout
+                )
     finally:
         if own and client is not None:
             client.close()

@@ -46,6 +46,7 @@ shows them); events and keys may be added, so ignore the ones you do not know:
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,6 +57,7 @@ from afd_bench.errors import AfdBenchError, InputError, WorkersDied
 from afd_bench.executors import run_dask, run_processes, run_serial, sigterm_as_interrupt
 from afd_bench.executors.workers import memory_limit_mb
 from afd_bench.grid import expand
+from afd_bench.plugins import load_plugins
 from afd_bench.provenance import Identities
 from afd_bench.records import RunResult, RunSpec
 from afd_bench.store import Store
@@ -199,11 +201,47 @@ def compare(
     how = _How(jobs, dask, serial, retry_failed, max_memory)
     db = store if isinstance(store, Store) else Store(store)
     try:
+        record_domains(db, specs)
         with sigterm_as_interrupt():
             return _compare(list({s.run_id: s for s in specs}.values()), db, how, progress)
     finally:
         if db is not store:
             db.close()
+
+
+def domain_facts(specs: Sequence[RunSpec]) -> dict[str, dict[str, Any]]:
+    """What the report needs to know of each domain of ``specs`` and cannot read off its runs.
+
+    ``max_return`` and ``metric`` of each registered domain class (where they are plain
+    class attributes), so that ``afd-bench report`` needs no plugin registry.
+    """
+    registry = load_plugins().domains
+    out: dict[str, dict[str, Any]] = {}
+    for name in dict.fromkeys(s.domain for s in specs):
+        cls = registry.get(name) if name in registry else None
+        top, metric = getattr(cls, "max_return", None), getattr(cls, "metric", None)
+        facts: dict[str, Any] = {}
+        if isinstance(top, int | float) and not isinstance(top, bool) and math.isfinite(top):
+            facts["max_return"] = float(top)
+        if isinstance(metric, str):
+            facts["metric"] = metric
+        out[name] = facts
+    return out
+
+
+def record_domains(store: Store, specs: Sequence[RunSpec]) -> None:
+    """Add :func:`domain_facts` of ``specs`` to the store's ``domains`` meta entry."""
+    known = store.meta().get("domains")
+    store.set_meta("domains", {**(known if isinstance(known, dict) else {}), **domain_facts(specs)})
+
+
+def suite_meta(suite: Suite) -> list[dict[str, str]]:
+    """The suite's experiments in its order, with their titles (for ``last_compare``).
+
+    ``afd-bench report`` shows sections in this order under these titles; recorded as
+    ``store.set_meta("last_compare", {..., "experiments": suite_meta(suite)})``.
+    """
+    return [{"name": n, "title": str(e.get("title") or "")} for n, e in suite.experiments.items()]
 
 
 @dataclass(frozen=True)

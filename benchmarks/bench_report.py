@@ -22,12 +22,16 @@ temp dir):
    ``--all-methods`` keeps all 32 methods of the suite.  Failed and timed-out runs stay
    failed in every seed.
 
+The grid folder records what ``afd-bench compare`` records about its domains (their
+``max_return`` and metric, ``afd_bench.compare.domain_facts``), so the report needs no plugin
+registry, as for a folder ``compare`` writes.
+
 Then ``afd-bench report`` runs in a fresh subprocess per repetition (``python -m afd_bench
 report DIR -o FILE --format F``), and the best and median wall and CPU (user + system, from
-``getrusage`` of the children, worker processes included) are printed beside the 5 s goal;
-``--json PATH`` writes them.  The JSON format is almost all start-up (imports, the plugin
-registry, reading the store), so ``--formats html,json`` shows how much of the page's time
-that is.  Wall time depends on what else the machine runs (the load average is printed).
+``getrusage`` of the children) are printed beside the goals: 5 s, and 2 MB for the page;
+``--json PATH`` writes them.  The JSON format is almost all start-up (imports, reading the
+store), so ``--formats html,json`` shows how much of the page's time that is.  Wall time
+depends on what else the machine runs (the load average is printed).
 """
 
 from __future__ import annotations
@@ -50,10 +54,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a source checkout
 
+from afd_bench.compare import domain_facts  # noqa: E402
 from afd_bench.records import RunResult  # noqa: E402
 from afd_bench.store import Store  # noqa: E402
 
 GOAL_SECONDS = 5.0
+GOAL_BYTES = 2_000_000
 
 #: the methods of the default 200-run grid: experiment -> labels (None: all of them)
 DEFAULT_METHODS: dict[str, tuple[str, ...] | None] = {
@@ -139,7 +145,9 @@ def replicate(r: RunResult, seed: int, rng: np.random.Generator) -> RunResult:
 def build_grid(base: Path, grid: Path, seeds: int, all_methods: bool) -> int:
     """Replicate the base results under ``seeds`` seeds into ``grid`` (skipped when cached)."""
     if (grid / ".complete").exists():
-        with Store(grid, create=False) as store:
+        with Store(grid) as store:
+            if "domains" not in store.meta():  # a folder cached before compare recorded it
+                store.set_meta("domains", domain_facts([r.spec for r in store.results()]))
             return len(store)
     with Store(base, create=False) as store:
         results = store.results()
@@ -159,6 +167,7 @@ def build_grid(base: Path, grid: Path, seeds: int, all_methods: bool) -> int:
     with Store(grid) as store:
         for key, value in meta.items():
             store.set_meta(key, value)
+        store.set_meta("domains", domain_facts([r.spec for r in chosen]))
         for i, r in enumerate(chosen):
             for seed in range(seeds):
                 store.put(replicate(r, seed, np.random.default_rng([i, seed])))
@@ -233,17 +242,26 @@ def main() -> int:
                 f"(best {f['wall_best']:.2f}), CPU {f['cpu_median']:.2f} s median over "
                 f"{args.repeat} -- goal {GOAL_SECONDS:.0f} s: {verdict}"
             )
+            if fmt == "html":
+                size = "within" if f["bytes"] <= GOAL_BYTES else "OVER"
+                print(
+                    f"page size    : {f['bytes'] / 1e6:.2f} MB -- goal "
+                    f"{GOAL_BYTES / 1e6:.0f} MB: {size}"
+                )
     if args.json:
         payload = {
             "runs": n_runs,
             "load_average": load,
             "curve_points": points,
             "goal_seconds": GOAL_SECONDS,
+            "goal_bytes": GOAL_BYTES,
             "repeat": args.repeat,
             "formats": figures,
         }
         args.json.write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
-    return 0 if all(f["wall_median"] <= GOAL_SECONDS for f in figures.values()) else 1
+    fast = all(f["wall_median"] <= GOAL_SECONDS for f in figures.values())
+    small = figures.get("html", {}).get("bytes", 0) <= GOAL_BYTES
+    return 0 if fast and small else 1
 
 
 if __name__ == "__main__":

@@ -1,39 +1,37 @@
-"""The report of a small grid is exactly what it was when the fixture was recorded.
+"""The report of a small grid, pinned: JSON and CSV as before issue 16, the page as now.
 
 A deterministic 75-run grid shaped like the paper suite (Pong, the chain, Frogger with all
 and the best teacher's demonstrations; teachers, RL alone, direct LfD and AfD rows; failed and
 timed-out runs, unlabelled API runs, selector warnings, demo filters, a selector keeping many
-features, raw RL joining both Frogger sections) goes through the store and back, and its
-report must match ``tests/data/report_equivalence/``: Markdown, JSON and CSV byte for byte,
-the HTML page byte for byte outside its figures, each figure's text (titles, labels, ticks,
-legend entries) and number of paths, and under the matplotlib version that recorded the
-fixture each figure's SVG byte for byte (a digest).  The fixture was recorded before the
-report was made faster: faster, never different.  Figures drawn in worker processes must
-equal those drawn in this one.
+features, raw RL joining both Frogger sections) goes through a store (with the suite facts
+``afd-bench compare`` records) and ``afd-bench report``:
 
-Regenerate the fixture (only when a change of content is intended) with
-``python tests/test_report_equivalence.py``.
+- ``report.json`` and ``report.csv`` must equal the files recorded before the report was
+  rebuilt (issue 16), except for the one field added since, ``solver_path``: the per-run
+  records did not change;
+- ``page.html`` and ``report.md`` must equal the files recorded from the current code, byte
+  for byte (the page's figures are written as SVG text, so they are pinned too);
+- the same runs in another order give the same bytes.
+
+Regenerate the page and the Markdown (only when a change of content is intended) with
+``python tests/test_report_equivalence.py``; the JSON and CSV files are never regenerated.
 """
 
 from __future__ import annotations
 
-import hashlib
+import csv
+import io
 import json
 import random
-import re
 import sys
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 import pytest
 
-import afd_bench.reports.figures as figures_mod
 import afd_bench.reports.stats as stats
+from afd_bench.cli import main
 from afd_bench.records import RunResult, RunSpec
-from afd_bench.reports import render
-from afd_bench.reports.figures import FigureJob
-from afd_bench.reports.plots import plot_learning_curves
 from afd_bench.store import Store
 
 DATA = Path(__file__).resolve().parent / "data" / "report_equivalence"
@@ -48,6 +46,26 @@ PROVENANCE = {
     "versions": {"numpy": "2.0", "afd_bench": "0.1.0"},
     "git_commit": "abcdef0123456789abcdef",
 }
+#: what ``afd-bench compare`` records about the suite (``last_compare``) and its domains
+META = {
+    "last_compare": {
+        "suite": "equivalence",
+        "scale": "quick",
+        "title": "afd-bench: equivalence suite (quick)",
+        "experiments": [
+            {"name": "pong", "title": "Table 1: Pong with good demonstrations"},
+            {"name": "chain", "title": "Fig. 1: Q-learning vs Monte Carlo"},
+            {"name": "frogger-all", "title": "Table 2: Frogger, all teachers"},
+            {"name": "frogger-best", "title": ""},
+        ],
+    },
+    "domains": {
+        "pong": {"max_return": 60.0, "metric": "return"},
+        "chain": {"max_return": 10.0, "metric": "return"},
+        "frogger": {"metric": "success_rate"},
+    },
+}
+FILES = ("report.md", "report.json", "report.csv", "page.html")
 
 
 def _curve(rng, n, every, top, steps_per_episode, size_step, rate):
@@ -122,6 +140,8 @@ def _run(rng, experiment, label, domain, demos, selector, solver, seed, **kw):
     if domain == "pong":
         metrics["max_return"] = 60.0
     info = dict(kw.get("info", {}))
+    if solver in ("mc", "q-learning", "sarsa-lambda"):  # where a tabular run's episodes ran
+        info["path"] = "gymnasium" if (domain, solver) == ("frogger", "q-learning") else "compiled"
     return RunResult(spec, "ok", None, metrics, features, None, curve, info, PROVENANCE)
 
 
@@ -374,35 +394,19 @@ def grid() -> list[RunResult]:
     return runs
 
 
-_SVG = re.compile(r"<svg\b.*?</svg>", re.S)
-
-
-def _figure(svg: str) -> dict:
-    """What a figure shows (its text and number of paths), and a digest of its exact bytes."""
-    texts = [" ".join(t.split()) for t in re.findall(r"<text\b[^>]*>(.*?)</text>", svg, re.S)]
-    digest = hashlib.sha256(svg.encode()).hexdigest()
-    return {"texts": texts, "paths": svg.count("<path"), "sha256": digest}
-
-
 def outputs(runs: list[RunResult], folder: Path) -> dict[str, str]:
-    """The report's outputs after a round trip through a store in ``folder``."""
+    """The report's outputs from ``afd-bench report`` on a store of ``runs`` in ``folder``."""
     with Store(folder) as store:
         for r in runs:
             store.put(r, finished_at="2026-01-01T00:00:00+00:00")
-    with Store(folder, create=False) as store:
-        stored = store.results()
-    page = render(stored, "html")
-    figures = {
-        "matplotlib": matplotlib.__version__,
-        "figures": [_figure(m.group(0)) for m in _SVG.finditer(page)],
-    }
-    return {
-        "report.md": render(stored, "md"),
-        "report.json": render(stored, "json"),
-        "report.csv": render(stored, "csv"),
-        "page.html": _SVG.sub("<svg/>", page),
-        "figures.json": json.dumps(figures, indent=1, ensure_ascii=False) + "\n",
-    }
+        for key, value in META.items():
+            store.set_meta(key, value)
+    out = {}
+    for name, fmt in zip(FILES, ("md", "json", "csv", "html"), strict=True):
+        target = folder / f"out-{name}"
+        assert main(["report", str(folder), "-o", str(target), "--format", fmt]) == 0
+        out[name] = target.read_text(encoding="utf-8")
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -410,38 +414,64 @@ def written(tmp_path_factory):
     return outputs(grid(), tmp_path_factory.mktemp("equivalence"))
 
 
-@pytest.mark.parametrize("name", ["report.md", "report.json", "report.csv", "page.html"])
-def test_report_output_unchanged(written, name):
+def test_json_records_unchanged_but_for_the_solver_path(written):
+    got = json.loads(written["report.json"])
+    expected = json.loads((DATA / "report.json").read_text(encoding="utf-8"))
+    paths = [row.pop("solver_path") for row in got]
+    assert got == expected
+    assert set(paths) == {"compiled", "gymnasium", None}
+
+
+def test_csv_rows_unchanged_but_for_the_solver_path(written):
+    got = list(csv.DictReader(io.StringIO(written["report.csv"])))
+    expected = list(csv.DictReader(io.StringIO((DATA / "report.csv").read_text("utf-8"))))
+    assert [r.pop("solver_path") for r in got].count("compiled") > 0
+    assert got == expected
+
+
+@pytest.mark.parametrize("name", ["report.md", "page.html"])
+def test_page_and_markdown_as_recorded(written, name):
     expected = (DATA / name).read_text(encoding="utf-8")
     assert written[name] == expected, f"{name} differs from the recorded report"
 
 
-def test_figures_unchanged(written):
-    """Same figures, same text in each; byte for byte under the matplotlib that recorded them."""
-    expected = json.loads((DATA / "figures.json").read_text(encoding="utf-8"))
-    got = json.loads(written["figures.json"])
-    assert len(got["figures"]) == len(expected["figures"])
-    same_version = got["matplotlib"] == expected["matplotlib"]
-    for i, (a, b) in enumerate(zip(got["figures"], expected["figures"], strict=True)):
-        assert (a["texts"], a["paths"]) == (b["texts"], b["paths"]), f"figure {i} differs"
-        if same_version:
-            assert a["sha256"] == b["sha256"], f"figure {i}'s SVG differs"
+def test_same_runs_in_another_order_give_the_same_page(written, tmp_path):
+    runs = grid()
+    random.Random(3).shuffle(runs)
+    again = outputs(runs, tmp_path)
+    assert again["page.html"] == written["page.html"]
+    assert again["report.md"] == written["report.md"]
 
 
 def test_grid_covers_the_report():
     page = (DATA / "page.html").read_text(encoding="utf-8")
     for needle in (
+        "Findings",
+        "Claims",
         "Markov break",
         "more features, chosen less often",
         "Selector warnings",
         "Failed runs",
-        "frogger — demos: best",
-        "[frogger-all]",
+        "Table 1: Pong with good demonstrations",
+        "frogger-best",  # an experiment without a title is named
+        "[frogger-all]",  # raw RL joins the other Frogger section, marked
+        "pong — demos: all",  # API runs without an experiment
+        "inconclusive",
         "(log scale)",
+        "Every seed",
     ):
-        assert needle in page
-    figures = json.loads((DATA / "figures.json").read_text(encoding="utf-8"))["figures"]
-    assert len(figures) > 15
+        assert needle in page, needle
+    assert page.count("<svg") > 15
+    # the sections follow the suite's order, not the alphabet
+    order = [
+        page.index(f"<h2>{t}</h2>")
+        for t in (
+            "Table 1: Pong with good demonstrations",
+            "Fig. 1: Q-learning vs Monte Carlo",
+            "Table 2: Frogger, all teachers",
+        )
+    ]
+    assert order == sorted(order)
 
 
 @pytest.mark.parametrize("k", [0, 1, 2, 3, 10, 25])
@@ -458,39 +488,12 @@ def test_curve_bands_equal_mean_ci_column_by_column(k):
         assert np.array_equal(got, (iv.mean, iv.low, iv.high, iv.n), equal_nan=True), i
 
 
-def _jobs() -> list[FigureJob]:
-    curves = {
-        "a": [[{"episodes": 0, "steps": 0, "metric": 0.0, "policy_size": 1}] * 2] * 2,
-        "b": [[{"episodes": e, "steps": 9 * e, "metric": e / 4, "policy_size": e} for e in (0, 4)]],
-    }
-    return [
-        FigureJob(plot_learning_curves, f"k{i}", kwargs={"curves": curves, "x": x})
-        for i, x in enumerate(["episodes", "steps", "episodes", "steps"])
-    ]
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux")
-def test_figures_drawn_in_workers_equal_those_drawn_here():
-    jobs = _jobs()
-    assert figures_mod._in_pool(jobs, 2) == [figures_mod.draw(j) for j in jobs]
-
-
-def test_figures_drawn_here_when_the_pool_fails(monkeypatch):
-    def no_pool(jobs, workers):
-        raise OSError("fork: resource temporarily unavailable")
-
-    monkeypatch.setattr(figures_mod, "workers_for", lambda n: 2)
-    monkeypatch.setattr(figures_mod, "_in_pool", no_pool)
-    jobs = _jobs()
-    assert figures_mod.draw_all(jobs) == [figures_mod.draw(j) for j in jobs]
-
-
 if __name__ == "__main__":
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         out = outputs(grid(), Path(tmp))
     DATA.mkdir(parents=True, exist_ok=True)
-    for name, text in out.items():
-        (DATA / name).write_text(text, encoding="utf-8")
-    print(f"wrote {len(out)} files to tests/data/report_equivalence/", file=sys.stderr)
+    for name in ("page.html", "report.md"):
+        (DATA / name).write_text(out[name], encoding="utf-8")
+    print("wrote page.html and report.md to tests/data/report_equivalence/", file=sys.stderr)

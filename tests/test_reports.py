@@ -14,10 +14,14 @@ import pytest
 
 from afd_bench.errors import InputError
 from afd_bench.experiment import RunResult, RunSpec
+from afd_bench.reports import comparison as cmp
 from afd_bench.reports import render, write_html
 from afd_bench.reports import stats as st
 from afd_bench.reports import tables as tb
+from afd_bench.reports.analysis import analyse
+from afd_bench.reports.charts import Frame, Panel, Ref, Series, line_figure
 from afd_bench.reports.html import MARKOV_EXPLANATION, render_html
+from afd_bench.reports.layout import SuiteInfo, sections
 from afd_bench.reports.paper import markov_claim, normalize_name, paper_figure
 from afd_bench.reports.plots import cell_grid, parse_cell, render_svg
 
@@ -331,9 +335,18 @@ def test_labels_and_kinds():
     assert tb.run_label(labeled) == "Human"
 
 
+def _analysis(runs, domain, demos, max_return=None):
+    """The analysis of the (domain, demo set) section of ``runs`` (no suite, no experiment)."""
+    info = SuiteInfo(domains={domain: {"max_return": max_return}} if max_return else {})
+    for s in sections(runs, info):
+        if (s.domain, s.demos) == (domain, demos):
+            return analyse(s, info, registry=False)
+    raise AssertionError(f"no section {domain}/{demos}")
+
+
 def test_comparison_table_contents():
-    runs = tb.groups(all_runs())[("pong", "all")]
-    df = tb.comparison_table(runs, "pong", "all", max_return=60.0)
+    a = _analysis(all_runs(), "pong", "all", max_return=60.0)
+    df = cmp.comparison_table(a)
     assert df["method"].tolist() == [
         "Teacher",
         "RL alone (sarsa-lambda)",
@@ -345,40 +358,47 @@ def test_comparison_table_contents():
     assert t["mean"] == pytest.approx(56.0) and t["n_ok"] == 3
     assert (t["teacher_low"], t["teacher_high"], t["best_teacher"]) == (51.0, 61.0, "bob")
     afd = row.loc["AfD c45-greedy + monte-carlo"]
-    assert afd["n_ok"] == 3 and afd["n_failed"] == 1
+    assert afd["n_ok"] == 3 and afd["n_failed"] == 1 and afd["n_asked"] == 4
     assert afd["episodes_to_converge"] == 20.0 and afd["n_converged"] == 3
     assert afd["episodes_to_max"] == 20.0 and afd["features"] == 4.0
     assert afd["paper"] == "60.0 after 59 episodes" and afd["paper_source"] == "Table 1"
     rl = row.loc["RL alone (sarsa-lambda)"]
-    iv = st.mean_ci([40.0, 50.0, 60.0])
-    assert (rl["mean"], rl["ci_low"], rl["ci_high"]) == pytest.approx((iv.mean, iv.low, iv.high))
+    # a percentile bootstrap of the mean of 40, 50, 60 stays within them
+    assert rl["mean"] == pytest.approx(50.0) and 40.0 <= rl["ci_low"] < 50 < rl["ci_high"] <= 60
     assert rl["n_converged"] == 2 and rl["episodes_to_converge"] == 30.0
     assert "2554" in rl["paper"]
     assert row.loc["Direct LfD", "paper"] == "15.7"
 
-    shown = tb.format_comparison(df).set_index("Method")
-    col = "Return (mean ± 95% CI)"
-    assert shown.loc["RL alone (sarsa-lambda)", col] == f"50.0 ± {iv.half_width:.1f}"
-    assert shown.loc["AfD c45-greedy + monte-carlo", "Seeds ok / failed"] == "3 / 1"
+    shown = cmp.format_comparison(df, has_max=True, paper=True).set_index("Method")
+    col = "Return: mean [95% CI]"
+    # three seeds do not make an interval
+    assert shown.loc["RL alone (sarsa-lambda)", col] == "50.0 (inconclusive: 3 seeds)"
+    assert shown.loc["AfD c45-greedy + monte-carlo", "Seeds"] == "3 of 4 (1 failed)"
     assert shown.loc["AfD c45-greedy + monte-carlo", "Episodes to converge (median)"] == "20 (3/3)"
     assert shown.loc["Teacher", "Episodes to converge (median)"] == "–"
     assert "Episodes to max (median)" in shown.columns
     assert "per teacher 51.0–61.0 (best: bob)" in shown.loc["Teacher", "Notes"]
+    assert "Paper" not in cmp.format_comparison(df, paper=False).columns
 
 
 def test_success_rate_shown_in_percent_and_none_demos_join_every_set():
     g = tb.groups(all_runs())
     assert ("frogger", "all") in g and ("frogger", "best") in g
     assert ("frogger", "none") not in g
-    best = tb.comparison_table(g[("frogger", "best")], "frogger", "best")
+    keys = [(s.domain, s.demos) for s in sections(all_runs())]
+    assert ("frogger", "none") not in keys and ("frogger", "best") in keys
+    best = cmp.comparison_table(_analysis(all_runs(), "frogger", "best"))
     assert set(best["method"]) == {"RL alone (monte-carlo)", "Direct LfD"}
-    shown = tb.format_comparison(best).set_index("Method")
-    assert shown.loc["Direct LfD", "Success rate (mean ± 95% CI)"] == "20.0% (1 seed)"
+    shown = cmp.format_comparison(best, paper=True).set_index("Method")
+    col = "Success rate: mean [95% CI]"
+    assert shown.loc["Direct LfD", col] == "20.0% (inconclusive: 1 seed)"
     assert shown.loc["Direct LfD", "Paper"] == "17.1% (Table 3)"
     assert "0.2%" in shown.loc["RL alone (monte-carlo)", "Paper"]
-    allset = tb.format_comparison(tb.comparison_table(g[("frogger", "all")], "frogger", "all"))
+    allset = cmp.format_comparison(
+        cmp.comparison_table(_analysis(all_runs(), "frogger", "all")), paper=True
+    )
     row = allset.set_index("Method").loc["AfD cfs-voting + monte-carlo"]
-    assert row["Success rate (mean ± 95% CI)"].startswith("91.0% ± ")
+    assert row[col] == "91.0% (inconclusive: 2 seeds)"
     assert row["Paper"] == "97.0% (Table 2)"
     assert "Episodes to max (median)" not in allset.columns
 
@@ -555,7 +575,8 @@ def test_html_sections_and_determinism():
     assert "60.0 after 59 episodes" in page
     assert page.count("<svg") >= 3 * 3
     assert MARKOV_EXPLANATION.split(".")[0] in page.replace("&#39;", "'")
-    assert "Cells around the frog" in page  # the Frogger map
+    assert "cells kept around the frog" in page  # the Frogger map
+    assert render(list(reversed(runs)), "html") == page  # the order given does not matter
     assert "http://" not in re.sub(r'xmlns(:\w+)?="[^"]+"|rdf:resource="[^"]+"', "", page)
     assert "<script" not in page.lower()
     ids = re.findall(r'\bid="([^"]+)"', page)
@@ -623,21 +644,29 @@ def test_cell_grid_layout():
 
 
 def test_svg_is_deterministic_and_escaped():
-    from afd_bench.reports.plots import plot_learning_curves
+    def draw(label):
+        series = Series(label, [0, 10, 20], [0.1, 0.5, 0.9], [0.0, 0.4, 0.8], [0.2, 0.6, 1.0])
+        panel = Panel(EVIL, [series], [Ref("_hidden " + EVIL, 0.5)])
+        return line_figure([panel], Frame(EVIL, "y", y_percent=True), EVIL)
 
-    def draw(fig):
-        ax = fig.add_subplot()
-        plot_learning_curves(
-            ax,
-            {EVIL + "$x$": [curve([0, 1, 2]), curve([0, 2, 2])], "_hidden": [curve([1, 1])]},
-            metric="success_rate",
-        )
-
-    a, b = render_svg(draw, "k1"), render_svg(draw, "k1")
+    a, b = draw(EVIL + "$x$"), draw(EVIL + "$x$")
     assert a == b and a.startswith("<svg")
     assert "<script" not in a and "&lt;script&gt;" in a
     assert "$x$" in a  # no mathtext
     assert "_hidden" in a  # labels starting with "_" are still shown
+    assert 'id="' not in a  # nothing to clash with another figure of the page
+    assert draw("other") != a
+
+
+def test_matplotlib_figures_stay_deterministic_and_escaped():
+    def draw(fig):
+        ax = fig.add_subplot()
+        ax.plot([0, 1], [0, 1], label=EVIL + "$x$")
+        ax.legend()
+
+    a, b = render_svg(draw, "k1"), render_svg(draw, "k1")
+    assert a == b and a.startswith("<svg")
+    assert "<script" not in a and "&lt;script&gt;" in a and "$x$" in a
     assert render_svg(draw, "k2") != a  # ids differ per figure key
 
 

@@ -1,18 +1,27 @@
-"""Reports: comparison tables, plots and the self-contained HTML page.
+"""Reports: findings, claims, statistics, tables, figures and the self-contained HTML page.
 
-Statistics (:mod:`~afd_bench.reports.stats`), tables (:mod:`~afd_bench.reports.tables`),
-plots (:mod:`~afd_bench.reports.plots`) and the page (:mod:`~afd_bench.reports.html`) are
-separate modules; the paper's figures live in :mod:`~afd_bench.reports.paper`.  The page's
-figures are drawn together by :mod:`~afd_bench.reports.figures` (in worker processes when
-cores are idle).  Only the page loads matplotlib and jinja2: the Markdown, CSV and JSON
-outputs start without them.
+The modules, bottom up: per-run records (:mod:`~afd_bench.reports.records`); rliable-style
+statistics (:mod:`~afd_bench.reports.rl_stats`, :mod:`~afd_bench.reports.stability`) and the
+per-method scores built on them (:mod:`~afd_bench.reports.scores`); the sections in the
+suite's order (:mod:`~afd_bench.reports.layout`) and their numbers
+(:mod:`~afd_bench.reports.analysis`); verdicts by a stated rule
+(:mod:`~afd_bench.reports.verdicts`), the paper's claims (:mod:`~afd_bench.reports.claims`)
+and generated findings (:mod:`~afd_bench.reports.findings`); tables
+(:mod:`~afd_bench.reports.comparison`, :mod:`~afd_bench.reports.selection`,
+:mod:`~afd_bench.reports.markov`); figures written directly as SVG
+(:mod:`~afd_bench.reports.svg`, :mod:`~afd_bench.reports.charts`,
+:mod:`~afd_bench.reports.heatmaps`, :mod:`~afd_bench.reports.figures`); and one model of the
+whole report (:mod:`~afd_bench.reports.model`) that the page (:mod:`~afd_bench.reports.html`)
+and the Markdown (:mod:`~afd_bench.reports.markdown`) both render.  The CSV and JSON outputs
+load none of that: they are the per-run records.
 
-The entry points take a list of ``afd_bench.experiment.RunResult``:
+The entry points take a list of ``afd_bench.experiment.RunResult`` (and, optionally, what a
+results folder recorded about its suite: ``suite=layout.suite_info(store.meta())``):
 
 - ``render(results, "html")`` — the page as a string (:func:`write_html` writes it
   atomically);
-- ``render(results, "md")`` — the comparison (and feature, Markov-break and failed-run)
-  tables as Markdown;
+- ``render(results, "md")`` — the page's tables as Markdown (findings, claims, comparison,
+  AfD against the baselines, stability, features, Markov break, every seed, failed runs);
 - ``render(results, "csv")`` — one row per run, the JSON fields as columns
   (``selected_features`` joined by ``;``, ``error`` reduced to its first line);
 - ``render(results, "json")`` — a JSON array, one object per run (full error text).
@@ -28,9 +37,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import afd_bench.reports.tables as tables
 from afd_bench.errors import InputError
-from afd_bench.reports.texts import MARKOV_EXPLANATION, SYNTHETIC_NOTE
+from afd_bench.reports import records
 
 __all__ = ["FORMATS", "render", "write_html", "render_markdown", "render_csv", "render_json"]
 
@@ -38,101 +46,72 @@ FORMATS = ("html", "md", "csv", "json")
 
 
 def render_json(results: Sequence[Any]) -> str:
-    """A JSON array with one object per run (fields ``tables.RUN_FIELDS``)."""
-    records = [tables.run_record(r) for r in results]
-    return json.dumps(records, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+    """A JSON array with one object per run (fields ``records.RUN_FIELDS``)."""
+    rows = [records.run_record(r) for r in results]
+    return json.dumps(rows, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
 
 def render_csv(results: Sequence[Any]) -> str:
     """One CSV row per run; one physical line each (errors cut to their first line)."""
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(tables.RUN_FIELDS), lineterminator="\n")
+    writer = csv.DictWriter(buf, fieldnames=list(records.RUN_FIELDS), lineterminator="\n")
     writer.writeheader()
     for r in results:
-        rec = tables.run_record(r)
+        rec = records.run_record(r)
         rec["selected_features"] = ";".join(rec["selected_features"])
-        rec["error"] = tables.first_line(rec["error"]) if rec["error"] else ""
+        rec["error"] = records.first_line(rec["error"]) if rec["error"] else ""
         writer.writerow({k: "" if v is None else v for k, v in rec.items()})
     return buf.getvalue()
 
 
-# "_" is left alone: CommonMark never reads an underscore inside a word as emphasis.
-_MD_SPECIAL = str.maketrans({c: "\\" + c for c in "\\|`*[]<>"})
+def render_markdown(
+    results: Sequence[Any],
+    title: str = "afd_bench report",
+    suite: Any = None,
+    registry: bool = True,
+) -> str:
+    """The page's tables as Markdown (:func:`afd_bench.reports.markdown.render_markdown`)."""
+    # lazy: start-up time (the statistics stack loads only for the Markdown and the page)
+    from afd_bench.reports.markdown import render_markdown as md
 
-
-def md_escape(text: Any) -> str:
-    """Text for a Markdown table cell: ``|`` and markup characters escaped, one line."""
-    return " ".join(str(text).split()).translate(_MD_SPECIAL)
-
-
-def _md_table(df: Any) -> str:
-    if df is None or df.empty:
-        return ""
-    head = "| " + " | ".join(md_escape(c) for c in df.columns) + " |"
-    rule = "|" + "|".join("---" for _ in df.columns) + "|"
-    body = [
-        "| " + " | ".join(md_escape("" if v is None else v) for v in row) + " |"
-        for row in df.itertuples(index=False, name=None)
-    ]
-    return "\n".join([head, rule, *body]) + "\n"
-
-
-def render_markdown(results: Sequence[Any], title: str = "afd_bench report") -> str:
-    """The report's tables as Markdown, one section per (domain, demo set)."""
-    results = list(results)
-    statuses = [r.status for r in results]
-    out = [
-        f"# {md_escape(title)}\n",
-        f"{len(results)} runs: {statuses.count('ok')} ok, {statuses.count('failed')} failed, "
-        f"{statuses.count('timeout')} timed out.\n",
-        f"> {SYNTHETIC_NOTE}\n",
-    ]
-    for (domain, demos), runs in tables.groups(results).items():
-        max_return = tables.domain_max_return(domain, runs)
-        out.append(f"## {md_escape(domain)} — demos: {md_escape(demos)}\n")
-        comp = tables.comparison_table(runs, domain, demos, max_return=max_return)
-        out.append(_md_table(tables.format_comparison(comp)))
-        wide = tables.feature_frequency_wide(tables.feature_frequency(runs))
-        if not wide.empty:
-            out.append("### Features kept (seeds)\n")
-            out.append(_md_table(wide))
-        if domain == tables.MARKOV_DOMAIN:
-            markov = tables.markov_break_table(runs, max_return=max_return)
-            if not markov.empty:
-                out.append("### Markov break\n")
-                out.append(_md_table(tables.format_markov(markov)))
-                out.append(f"{MARKOV_EXPLANATION}\n")
-        warned = tables.selector_warnings_table(runs)
-        if not warned.empty:
-            out.append("### Selector warnings\n")
-            out.append(_md_table(warned))
-    failed = tables.failed_runs_table(results)
-    if not failed.empty:
-        out.append("## Failed runs\n")
-        out.append(_md_table(failed))
-    return "\n".join(out)
+    return md(results, title, suite, registry)
 
 
 def write_html(
-    results: Sequence[Any], path: str | os.PathLike[str], title: str = "afd_bench report"
+    results: Sequence[Any],
+    path: str | os.PathLike[str],
+    title: str = "afd_bench report",
+    suite: Any = None,
+    registry: bool = True,
 ) -> Path:
-    """Write the HTML report to ``path`` atomically (:func:`afd_bench.reports.html.write_html`)."""
-    # lazy: start-up time (matplotlib and jinja2 load only when a page is written)
+    """Write the HTML report to ``path`` atomically (:func:`afd_bench.reports.html.write_html`).
+
+    ``suite``: what the results folder recorded about its suite (``layout.SuiteInfo``);
+    ``registry``: whether a domain's range may be looked up in the plugin registry when
+    neither the runs nor ``suite`` record it (seconds of start-up).
+    """
+    # lazy: start-up time (jinja2 and the statistics stack load only when a page is written)
     from afd_bench.reports.html import write_html as write
 
-    return write(results, path, title)
+    return write(results, path, title, suite, registry)
 
 
-def render(results: Sequence[Any], fmt: str = "html") -> str:
+def render(
+    results: Sequence[Any],
+    fmt: str = "html",
+    title: str = "afd_bench report",
+    suite: Any = None,
+    registry: bool = True,
+) -> str:
     """The report of ``results`` in format ``fmt`` (``html``, ``md``, ``csv`` or ``json``)."""
     results = list(results)
     if fmt == "html":
-        # lazy: start-up time (matplotlib and jinja2 load only for the page)
+        # lazy: start-up time (jinja2 and the statistics stack load only for the page)
         from afd_bench.reports.html import render_html
 
-        return render_html(results)
+        return render_html(results, title, suite, registry)
     if fmt == "md":
-        return render_markdown(results)
+        return render_markdown(results, title, suite, registry)
     if fmt == "csv":
         return render_csv(results)
     if fmt == "json":

@@ -1,4 +1,8 @@
-"""The Markov-break table of the paper's Fig. 1 (``chain``): abstraction x solver, optimal?"""
+"""The Markov-break table of the paper's Fig. 1 (``chain``): abstraction x solver, optimal?
+
+The return's interval is the report's usual one: a 95% bootstrap interval over seeds
+(``inconclusive`` with fewer than ``MIN_SEEDS``).
+"""
 
 from __future__ import annotations
 
@@ -11,17 +15,26 @@ import numpy as np
 import pandas as pd
 
 import afd_bench.reports.stats as stats
-from afd_bench.reports.formatting import interval
 from afd_bench.reports.paper import markov_claim
+from afd_bench.reports.rl_stats import aggregate
+from afd_bench.reports.scores import BOOT, format_interval
+from afd_bench.reports.stats import Interval
 
 MARKOV_DOMAIN = "chain"
 NON_RL_SOLVERS = ("teacher", "direct-lfd")
 
 
-def _optimal(r: Any, best: float | None) -> bool | None:
+def is_optimal(r: Any, best: float | None) -> bool | None:
+    """Whether a chain run learned the optimal policy (None: cannot tell).
+
+    Its ``info["optimal"]`` flag (a bool, or 1.0/0.0 as the chain's ``score_policy`` gives
+    it), else its final return reaching ``best``.
+    """
     flag = (r.info or {}).get("optimal")
     if isinstance(flag, bool | np.bool_):
         return bool(flag)
+    if isinstance(flag, int | float) and math.isfinite(flag):
+        return bool(flag >= 1.0 - 1e-9)
     v = (r.metrics or {}).get("final_mean")
     if best is None or v is None or not math.isfinite(float(v)):
         return None
@@ -56,8 +69,14 @@ def markov_break_table(
     for (order, selector, solver), rs in sorted(by.items()):
         abstraction = "selected" if order == 0 else "all"
         ok = [r for r in rs if r.status == "ok"]
-        flags = [f for f in (_optimal(r, best) for r in ok) if f is not None]
-        iv = stats.mean_ci([(r.metrics or {}).get("final_mean") for r in ok], confidence)
+        flags = [f for f in (is_optimal(r, best) for r in ok) if f is not None]
+        iv = aggregate(
+            {"m": stats.finite((r.metrics or {}).get("final_mean") for r in ok)},
+            "mean",
+            rng=0,
+            n_boot=BOOT,
+            confidence=confidence,
+        )["m"]
         feats = Counter(tuple(r.selected_features or ()) for r in ok)
         rows.append(
             {
@@ -97,8 +116,8 @@ def format_markov(df: pd.DataFrame) -> pd.DataFrame:
                 "Abstraction": where,
                 "Solver": r["solver"],
                 "Optimal policy": rate,
-                "Return (mean ± 95% CI)": interval(
-                    r["mean"], r["ci_low"], r["ci_high"], r["n_ok"], "return"
+                "Return: mean [95% CI]": format_interval(
+                    Interval(r["mean"], r["ci_low"], r["ci_high"], r["n_ok"]), "return"
                 ),
                 "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
                 "Paper (Fig. 1)": r["paper"],

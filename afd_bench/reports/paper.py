@@ -23,6 +23,7 @@ __all__ = [
     "normalize_name",
     "paper_figure",
     "markov_claim",
+    "is_monte_carlo",
 ]
 
 
@@ -42,7 +43,8 @@ def _is_sarsa(solver: str) -> bool:
     return normalize_name(solver).startswith("sarsa")
 
 
-def _is_monte_carlo(solver: str) -> bool:
+def is_monte_carlo(solver: str) -> bool:
+    """Whether ``solver`` names Monte Carlo control (``mc``, ``monte-carlo``, ``mc-prior``)."""
     n = normalize_name(solver)
     return "monte" in n or n.startswith("mc")
 
@@ -108,7 +110,7 @@ PAPER_FIGURES: tuple[PaperFigure, ...] = (
         60.0,
         59,
         selector="c45greedy",
-        solver=_is_monte_carlo,
+        solver=is_monte_carlo,
     ),
     # Table 2: Frogger, all 14 teachers (464 demonstrations, 17221 samples); success rate.
     PaperFigure("Table 2", "frogger", "all", "teacher", "31%–55%"),
@@ -121,7 +123,7 @@ PAPER_FIGURES: tuple[PaperFigure, ...] = (
         "97.0%",
         0.970,
         selector="cfsvoting",
-        solver=_is_monte_carlo,
+        solver=is_monte_carlo,
     ),
     PaperFigure(
         "Table 2",
@@ -131,7 +133,7 @@ PAPER_FIGURES: tuple[PaperFigure, ...] = (
         "97.4%",
         0.974,
         selector="c45greedy",
-        solver=_is_monte_carlo,
+        solver=is_monte_carlo,
     ),
     # Table 3: Frogger, the best player's 24 demonstrations (1252 samples).
     PaperFigure("Table 3", "frogger", "best", "teacher", "55%", 0.55),
@@ -144,7 +146,7 @@ PAPER_FIGURES: tuple[PaperFigure, ...] = (
         "88.3%",
         0.883,
         selector="c45greedy",
-        solver=_is_monte_carlo,
+        solver=is_monte_carlo,
     ),
     # Sec. 4.2 / Figs. 3-4: RL on Frogger's raw state space.
     PaperFigure("Sec. 4.2", "frogger", "*", "rl", "<0.2% after ~1.7M steps; table grew to 19 GB"),
@@ -171,7 +173,7 @@ def markov_claim(solver: str, abstraction: str) -> str:
     """The paper's claim (Fig. 1) for ``solver`` on the collapsed (``"selected"``) space."""
     if abstraction != "selected":
         return ""
-    if _is_monte_carlo(solver):
+    if is_monte_carlo(solver):
         return MARKOV_CLAIMS["monte-carlo"]
     n = normalize_name(solver)
     if n.startswith("q") or "qlearning" in n or _is_sarsa(solver):

@@ -23,6 +23,7 @@ RUN_FIELDS = (
     "demos",
     "selector",
     "solver",
+    "solver_path",
     "seed",
     "scale",
     "status",
@@ -92,6 +93,12 @@ def _num(v: Any) -> Any:
     return v
 
 
+def _path(result: Any) -> str | None:
+    """Where a tabular run's episodes ran: ``compiled`` or ``gymnasium`` (None: not said)."""
+    path = (result.info or {}).get("path") if isinstance(result.info, dict) else None
+    return str(path) if path else None
+
+
 def run_record(result: Any) -> dict[str, Any]:
     """One run as a flat dict with the fields of :data:`RUN_FIELDS`."""
     spec, m = result.spec, result.metrics or {}
@@ -108,6 +115,7 @@ def run_record(result: Any) -> dict[str, Any]:
         "status": result.status,
         "error": result.error,
         "selected_features": list(result.selected_features or []),
+        "solver_path": _path(result),
     }
     filters = m.get("demo_filters") or {}
     steps = filters.get("steps") or [{}]

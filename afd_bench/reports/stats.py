@@ -3,12 +3,14 @@
 In the spirit of rliable, metrics are plain functions of arrays of per-seed scores and the
 uncertainty estimates are separate from any rendering:
 
-- :func:`mean_ci` — mean and a Student-t confidence interval (the report's "± 95% CI");
+- :func:`mean_ci` — mean and a Student-t confidence interval (the report itself prints the
+  bootstrap intervals of :mod:`afd_bench.reports.rl_stats`);
 - :func:`bootstrap_ci` — a percentile bootstrap interval for any statistic, from a seeded
   ``numpy.random.Generator`` (same seed, same interval);
 - :func:`median` — the median of the values that exist (``None``/NaN are skipped);
 - :func:`aggregate_curves` — learning curves of several seeds put on one x grid (episodes or
-  steps) by step interpolation (last value carried forward) and summarised point by point.
+  steps) by step interpolation (last value carried forward) and summarised point by point
+  (the page's bands are bootstrap bands on the same grid: :mod:`afd_bench.reports.curves`).
 
 Missing values (``None`` or NaN) are dropped before any statistic: a run that never converged
 has no "episodes to converge", and it is counted separately by the tables.

@@ -3,12 +3,10 @@
 - :func:`runs_table` — one row per run with the fields of ``afd-bench report --format json``
   (from :mod:`afd_bench.reports.records`, re-exported here);
 - :func:`groups` — runs split by (domain, demo set); runs with demo set ``none`` (methods that
-  need no demonstrations) join every demo set of their domain;
-- :func:`comparison_table` — per (domain, demo set): teachers, RL alone, direct LfD and AfD
-  (each selector × solver), the metric's mean with a 95% Student-t CI over seeds, seeds ok and
-  failed, median episodes to converge (and to reach ``max_return``), features selected,
-  selection time, and the paper's figure where one matches (:mod:`afd_bench.reports.paper`);
-  :func:`format_comparison` turns it into display strings;
+  need no demonstrations) join every demo set of their domain (the page's sections are
+  :func:`afd_bench.reports.layout.sections`, by experiment);
+- :func:`method_rows` — the rows of a comparison table (teachers, RL alone, direct LfD, AfD),
+  whose statistics :mod:`afd_bench.reports.comparison` tabulates;
 - :func:`feature_frequency` — for each selector, in how many seeds it kept each feature;
 - :func:`markov_break_table` — the ``chain`` domain (the paper's Fig. 1): abstraction ×
   solver, how often the optimal policy was learned;
@@ -20,25 +18,22 @@ Numeric tables keep numbers (NaN where undefined); formatting is a separate step
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
-from collections import Counter, defaultdict
+from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
-import afd_bench.reports.stats as stats
-from afd_bench.plugins import load_plugins
-from afd_bench.reports.formatting import format_value, interval
+from afd_bench.reports.formatting import format_value
 from afd_bench.reports.markov import (
     MARKOV_DOMAIN,
     NON_RL_SOLVERS,
     format_markov,
     markov_break_table,
 )
-from afd_bench.reports.paper import paper_figure
 from afd_bench.reports.records import (
     RUN_FIELDS,
     first_line,
@@ -58,8 +53,6 @@ __all__ = [
     "runs_table",
     "groups",
     "domain_max_return",
-    "comparison_table",
-    "format_comparison",
     "feature_frequency",
     "feature_frequency_wide",
     "markov_break_table",
@@ -101,6 +94,9 @@ def _demo_order(demos: str) -> tuple[int, str]:
 
 def _domain_attr(domain: str, name: str) -> Any:
     """A class attribute of the registered domain, best effort (None if unavailable)."""
+    # lazy: start-up time (loading every plugin costs seconds; only needed for old folders)
+    from afd_bench.plugins import load_plugins
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -110,197 +106,69 @@ def _domain_attr(domain: str, name: str) -> Any:
         return None
 
 
-def domain_max_return(domain: str, runs: Sequence[Any] = ()) -> float | None:
+def domain_max_return(domain: str, runs: Sequence[Any] = (), registry: bool = True) -> float | None:
     """The domain's ``max_return``: from the runs' info/metrics, else its registered class.
 
-    The registry lookup is best effort (an unknown or unloadable domain gives None).
+    The registry lookup (only with ``registry``) is best effort: an unknown or unloadable
+    domain gives None.
     """
     for r in runs:
         for src in (r.metrics or {}, r.info or {}):
             v = src.get("max_return") if isinstance(src, Mapping) else None
             if isinstance(v, int | float) and math.isfinite(v):
                 return float(v)
-    v = _domain_attr(domain, "max_return")
+    v = _domain_attr(domain, "max_return") if registry else None
     return float(v) if isinstance(v, int | float) and math.isfinite(v) else None
 
 
-def _metric_of(runs: Sequence[Any]) -> str:
-    """The group's metric: what its ok runs report, else the registered domain's."""
-    names = Counter(
-        str(r.metrics.get("metric"))
-        for r in runs
-        if r.status == "ok" and r.metrics and r.metrics.get("metric")
-    )
-    if names:
-        return names.most_common(1)[0][0]
-    metric = _domain_attr(runs[0].spec.domain, "metric") if runs else None
-    return metric if isinstance(metric, str) and metric else "return"
-
-
-def method_rows(runs: Sequence[Any]) -> list[tuple[str, list[Any]]]:
+def method_rows(
+    runs: Sequence[Any], order: Sequence[tuple[str, str]] = (), home: str | None = None
+) -> list[tuple[str, list[Any]]]:
     """The rows of a comparison table: (method label, its runs), in table order.
 
-    Rows are ordered teacher, RL alone, direct LfD, AfD, then by label.  When the group mixes
-    runs of several experiments, each row is one (label, experiment) and the label says which.
+    Rows are ordered teacher, RL alone, direct LfD, AfD; within a kind in the order of
+    ``order`` (``(experiment, label)`` pairs: the suite's order), then by label.  When the
+    group mixes runs of several experiments, each row is one (label, experiment) and the label
+    says which -- only for rows from another experiment than ``home`` when that is given.
     """
-    by: dict[tuple[int, str, str], list[Any]] = defaultdict(list)
+    rank = {k: i for i, k in enumerate(order)}
+    by: dict[tuple[int, float, str, str, str], list[Any]] = defaultdict(list)
     for r in runs:
-        key = (
-            KIND_ORDER[row_kind(r.spec)],
-            run_label(r.spec),
-            str(getattr(r.spec, "experiment", "") or ""),
-        )
+        exp = str(getattr(r.spec, "experiment", "") or "")
+        label = run_label(r.spec)
+        # unlabelled runs (the Python API) of one selector and solver with other parameters
+        # are other methods: their own row, named by their parameters
+        sig = "" if getattr(r.spec, "label", "") else _params(r.spec)
+        key = (KIND_ORDER[row_kind(r.spec)], rank.get((exp, label), math.inf), label, exp, sig)
         by[key].append(r)
-    several = len({k[2] for k in by}) > 1
-    return [
-        (f"{label} [{exp}]" if several and exp else label, by[(o, label, exp)])
-        for (o, label, exp) in sorted(by)
-    ]
+    several = len({k[3] for k in by}) > 1
+    variants = defaultdict(set)
+    for k in by:
+        variants[(k[2], k[3])].add(k[4])
+
+    def name(label: str, exp: str, sig: str) -> str:
+        foreign = several and exp and (home is None or exp != home)
+        text = f"{label} [{exp}]" if foreign else label
+        return f"{text} {sig}" if len(variants[(label, exp)]) > 1 and sig != "{}" else text
+
+    return [(name(k[2], k[3], k[4]), by[k]) for k in sorted(by)]
 
 
-def _teacher_range(ok: Sequence[Any]) -> tuple[float, float, str] | None:
-    """(worst, best, best name) over the per-teacher means across seeds, if reported."""
-    scores: dict[str, list[float]] = defaultdict(list)
-    for r in ok:
-        per = (r.info or {}).get("per_teacher") or {}
-        if isinstance(per, Mapping):
-            for name, v in per.items():
-                if isinstance(v, int | float) and math.isfinite(v):
-                    scores[str(name)].append(float(v))
-    if not scores:
-        return None
-    means = {n: float(np.mean(v)) for n, v in scores.items()}
-    best = max(sorted(means), key=lambda n: means[n])
-    return min(means.values()), means[best], best
+def _params(spec: Any) -> str:
+    """A spec's selector and solver parameters as short JSON (``{}`` when it has none)."""
+    params = {**(spec.selector_params or {}), **(spec.solver_params or {})}
+    return json.dumps(params, sort_keys=True, default=str)
 
 
-def comparison_table(
-    runs: Sequence[Any],
-    domain: str | None = None,
-    demos: str | None = None,
-    max_return: float | None = None,
-    confidence: float = 0.95,
-) -> pd.DataFrame:
-    """The comparison table of one (domain, demo set) group; one row per method.
-
-    Columns: ``method, kind, selector, solver, experiment, metric, mean, ci_low, ci_high,
-    n_ok, n_failed, episodes_to_converge, n_converged, episodes_to_max, n_max,
-    steps_to_converge, features, selection_seconds, key_features_kept, teacher_low,
-    teacher_high, best_teacher, n_demo_samples, paper, paper_source, has_max``.  The metric
-    is in the domain's units (success rate as a fraction); medians are over the ok runs that
-    have the value (a run that never converged has none; ``n_converged`` counts those that did).
-    """
-    if not runs:
-        return pd.DataFrame()
-    domain = domain or runs[0].spec.domain
-    demos = demos or runs[0].spec.demos
-    metric = _metric_of(runs)
-    has_max = max_return is not None or any(
-        (r.metrics or {}).get("episodes_to_max") is not None for r in runs
-    )
-    out = []
-    for method, rs in method_rows(runs):
-        ok = [r for r in rs if r.status == "ok"]
-        spec = rs[0].spec
-        experiment = str(getattr(spec, "experiment", "") or "")
-        kind = row_kind(spec)
-        m = [r.metrics for r in ok]
-        iv = stats.mean_ci([x.get("final_mean") for x in m], confidence)
-        conv = stats.finite(x.get("episodes_to_converge") for x in m)
-        top = stats.finite(x.get("episodes_to_max") for x in m)
-        keys = [x.get("key_features_kept") for x in m if x.get("key_features_kept") is not None]
-        trange = _teacher_range(ok) if kind == "teacher" else None
-        fig = paper_figure(domain, demos, kind, spec.selector, spec.solver)
-        out.append(
-            {
-                "method": method,
-                "kind": kind,
-                "selector": spec.selector,
-                "solver": spec.solver,
-                "experiment": experiment,
-                "metric": metric,
-                "mean": iv.mean,
-                "ci_low": iv.low,
-                "ci_high": iv.high,
-                "n_ok": len(ok),
-                "n_failed": len(rs) - len(ok),
-                "episodes_to_converge": stats.median(conv),
-                "n_converged": int(conv.size),
-                "episodes_to_max": stats.median(top),
-                "n_max": int(top.size),
-                "steps_to_converge": stats.median(x.get("steps_to_converge") for x in m),
-                "features": stats.median(x.get("n_selected") for x in m),
-                "selection_seconds": stats.median(x.get("selection_seconds") for x in m),
-                "key_features_kept": stats.median(len(k) for k in keys) if keys else float("nan"),
-                "teacher_low": trange[0] if trange else float("nan"),
-                "teacher_high": trange[1] if trange else float("nan"),
-                "best_teacher": trange[2] if trange else "",
-                "n_demo_samples": stats.median(x.get("n_demo_samples") for x in m),
-                "paper": fig.text if fig else "",
-                "paper_source": fig.source if fig else "",
-                "has_max": has_max,
-            }
-        )
-    return pd.DataFrame(out)
-
-
-def _count(median: float, k: int, n: int, trained: bool) -> str:
-    if not trained:
-        return "–"
-    if k == 0:
-        return f"never (0/{n})" if n else "–"
-    return f"{median:.0f} ({k}/{n})"
-
-
-METRIC_TITLES = {"success_rate": "Success rate", "return": "Return"}
-
-
-def format_comparison(df: pd.DataFrame) -> pd.DataFrame:
-    """Display strings for a :func:`comparison_table` (column names are the headings)."""
-    if df.empty:
-        return pd.DataFrame()
-    metric = str(df["metric"].iloc[0])
-    title = f"{METRIC_TITLES.get(metric, metric)} (mean ± 95% CI)"
-    has_max = bool(df["has_max"].iloc[0])
-    rows = []
-    for r in df.to_dict("records"):
-        trained = r["kind"] in ("rl", "afd")
-        notes = []
-        if r["kind"] == "teacher" and math.isfinite(r["teacher_low"]):
-            notes.append(
-                f"per teacher {format_value(r['teacher_low'], metric)}–"
-                f"{format_value(r['teacher_high'], metric)} (best: {r['best_teacher']})"
-            )
-        if math.isfinite(r["key_features_kept"]) and r["kind"] == "afd":
-            notes.append(f"key features kept: {r['key_features_kept']:.0f}")
-        row = {
-            "Method": r["method"],
-            title: interval(r["mean"], r["ci_low"], r["ci_high"], r["n_ok"], metric),
-            "Seeds ok / failed": f"{r['n_ok']} / {r['n_failed']}",
-            "Episodes to converge (median)": _count(
-                r["episodes_to_converge"], r["n_converged"], r["n_ok"], trained
-            ),
-        }
-        if has_max:
-            row["Episodes to max (median)"] = _count(
-                r["episodes_to_max"], r["n_max"], r["n_ok"], trained
-            )
-        row["Features (median)"] = (
-            "–" if not math.isfinite(r["features"]) else f"{r['features']:.0f}"
-        )
-        row["Selection time (s)"] = (
-            "–"
-            if r["kind"] != "afd" or not math.isfinite(r["selection_seconds"])
-            else f"{r['selection_seconds']:.2f}"
-        )
-        row["Paper"] = f"{r['paper']} ({r['paper_source']})" if r["paper"] else ""
-        row["Notes"] = "; ".join(notes)
-        rows.append(row)
-    return pd.DataFrame(rows)
+def _order(r: Any) -> tuple[str, str, str, int, str]:
+    return (r.spec.domain, r.spec.demos, run_label(r.spec), int(r.spec.seed), str(r.error))
 
 
 def failed_runs_table(runs: Iterable[Any]) -> pd.DataFrame:
-    """Runs that did not finish ok: ``run_id, method, domain, demos, seed, status, error``."""
+    """Runs that did not finish ok: ``run_id, method, domain, demos, seed, status, error``.
+
+    Sorted by domain, demo set, method and seed (whatever order the runs came in).
+    """
     rows = [
         {
             "run_id": r.run_id,
@@ -311,7 +179,7 @@ def failed_runs_table(runs: Iterable[Any]) -> pd.DataFrame:
             "status": r.status,
             "error": first_line(r.error) or r.status,
         }
-        for r in runs
+        for r in sorted(runs, key=_order)
         if r.status != "ok"
     ]
     return pd.DataFrame(
@@ -332,7 +200,7 @@ def selector_warnings_table(runs: Iterable[Any]) -> pd.DataFrame:
             "seed": int(r.spec.seed),
             "warning": str(w),
         }
-        for r in runs
+        for r in sorted(runs, key=_order)
         if r.status == "ok"
         for w in (r.metrics or {}).get("selector_warnings") or ()
     ]

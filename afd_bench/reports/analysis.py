@@ -1,0 +1,147 @@
+"""The numbers of one report section, computed once: rows, baselines, the AfD method in focus.
+
+:func:`analyse` turns a :class:`~afd_bench.reports.layout.Section` into an :class:`Analysis`:
+the section's metric and range, one :class:`~afd_bench.reports.scores.Row` per method (in
+table order: teachers, RL alone, direct LfD, AfD, each in the suite's order), whether the
+paper reports figures for these rows, and the AfD method the findings are about.  Tables,
+findings, claims and figures all read from it, so every number on the page comes from one
+computation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from afd_bench.reports.layout import Section, SuiteInfo
+from afd_bench.reports.paper import PaperFigure, paper_figure
+from afd_bench.reports.records import run_label
+from afd_bench.reports.scores import Row, row_stats
+from afd_bench.reports.tables import domain_max_return, method_rows
+
+__all__ = ["Analysis", "analyse", "BASELINE_KINDS"]
+
+BASELINE_KINDS = ("teacher", "lfd", "rl")
+
+
+def _metric(runs: Sequence[Any], info: SuiteInfo, domain: str) -> str:
+    names = Counter(
+        str(r.metrics["metric"])
+        for r in runs
+        if r.status == "ok" and r.metrics and r.metrics.get("metric")
+    )
+    if names:
+        return names.most_common(1)[0][0]
+    recorded = info.domain(domain, "metric")
+    return str(recorded) if recorded else "return"
+
+
+def _max_return(runs: Sequence[Any], info: SuiteInfo, domain: str, registry: bool) -> float | None:
+    recorded = info.domain(domain, "max_return")
+    if isinstance(recorded, int | float) and math.isfinite(recorded):
+        for r in runs:  # a run's own figure wins over the folder's record
+            for src in (r.metrics or {}, r.info or {}):
+                v = src.get("max_return") if isinstance(src, Mapping) else None
+                if isinstance(v, int | float) and math.isfinite(v):
+                    return float(v)
+        return float(recorded)
+    return domain_max_return(domain, runs, registry=registry)
+
+
+@dataclass
+class Analysis:
+    """One section's numbers (see the module docstring)."""
+
+    section: Section
+    metric: str
+    max_return: float | None
+    rows: list[Row]
+    n_features: int | None
+
+    @property
+    def domain(self) -> str:
+        return self.section.domain
+
+    @property
+    def demos(self) -> str:
+        return self.section.demos
+
+    def of_kind(self, kind: str) -> list[Row]:
+        return [r for r in self.rows if r.kind == kind]
+
+    def best(self, kind: str) -> Row | None:
+        """The row of ``kind`` with the highest mean score (None if none has a score)."""
+        scored = [r for r in self.of_kind(kind) if r.n]
+        return max(scored, key=lambda r: r.mean.mean) if scored else None
+
+    def figure(self, row: Row) -> PaperFigure | None:
+        """The paper's figure for ``row`` (None where the paper reports none)."""
+        spec = row.runs[0].spec
+        return paper_figure(self.domain, self.demos, row.kind, spec.selector, spec.solver)
+
+    @property
+    def has_paper(self) -> bool:
+        """Whether the paper reports a figure for any row of this section."""
+        return any(self.figure(r) is not None for r in self.rows)
+
+    @property
+    def focus(self) -> Row | None:
+        """The AfD method the findings are about: the paper's (first named), else the best."""
+        named = [r for r in self.of_kind("afd") if r.n and self.figure(r) is not None]
+        return named[0] if named else self.best("afd")
+
+    @property
+    def focus_is_best_of(self) -> int:
+        """How many AfD rows the focus was picked from by its mean (0: the paper names it)."""
+        named = [r for r in self.of_kind("afd") if r.n and self.figure(r) is not None]
+        return 0 if named else len([r for r in self.of_kind("afd") if r.n])
+
+    @property
+    def has_max(self) -> bool:
+        return self.max_return is not None or any(
+            (r.metrics or {}).get("episodes_to_max") is not None
+            for row in self.rows
+            for r in row.ok
+        )
+
+
+def _n_features(runs: Sequence[Any], info: SuiteInfo, domain: str) -> int | None:
+    """The domain's number of candidate features: what an all-features run used."""
+    full = [len(r.selected_features or ()) for r in runs if r.status == "ok"]
+    full_all = [
+        len(r.selected_features or ())
+        for r in runs
+        if r.status == "ok" and r.spec.selector == "all" and r.selected_features
+    ]
+    if full_all:
+        return max(full_all)
+    recorded = info.domain(domain, "n_features")
+    if isinstance(recorded, int) and recorded > 0:
+        return recorded
+    union = {f for r in runs if r.status == "ok" for f in (r.selected_features or ())}
+    return len(union) if union and full else None
+
+
+def _asked(info: SuiteInfo, runs: Sequence[Any]) -> int:
+    """Seeds the grid asked for these runs' row (0 if the folder did not record its grid)."""
+    keys = {
+        (str(getattr(r.spec, "experiment", "") or ""), run_label(r.spec), r.spec.demos)
+        for r in runs
+    }
+    return sum(info.asked.get(k, 0) for k in keys)
+
+
+def analyse(section: Section, info: SuiteInfo | None = None, registry: bool = True) -> Analysis:
+    """The numbers of ``section`` (``registry``: may ask the plugin registry for a range)."""
+    info = info or SuiteInfo()
+    runs = section.runs
+    metric = _metric(runs, info, section.domain)
+    max_return = _max_return(runs, info, section.domain, registry)
+    rows = [
+        row_stats(label, rs, metric, max_return, _asked(info, rs))
+        for label, rs in method_rows(runs, info.grid_order, section.experiment or None)
+    ]
+    return Analysis(section, metric, max_return, rows, _n_features(runs, info, section.domain))

@@ -1,0 +1,334 @@
+"""What the report shows, built once for the HTML page and the Markdown alike.
+
+:func:`build` turns the runs (and the suite facts a results folder recorded,
+:class:`~afd_bench.reports.layout.SuiteInfo`) into a :class:`Report`: the headline claims,
+then per section its findings and an ordered list of :class:`Block` -- tables (display
+strings) and figures (inline SVG, drawn only for the page).  Both renderers walk the same
+blocks, so the Markdown appendix holds the page's tables, number for number.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+import afd_bench.reports.comparison as cmp
+import afd_bench.reports.figures as figs
+from afd_bench.reports.analysis import Analysis, analyse
+from afd_bench.reports.claims import Claim, section_claims
+from afd_bench.reports.findings import section_findings
+from afd_bench.reports.layout import SuiteInfo, sections
+from afd_bench.reports.markov import MARKOV_DOMAIN, format_markov, markov_break_table
+from afd_bench.reports.sample_efficiency import (
+    studies,
+    study_figure,
+    study_findings,
+    study_table,
+)
+from afd_bench.reports.selection import feature_frequency, feature_frequency_wide, stability_rows
+from afd_bench.reports.svg import check_svg
+from afd_bench.reports.tables import failed_runs_table, selector_warnings_table
+from afd_bench.reports.texts import (
+    COMPARISON_NOTE,
+    MARKOV_EXPLANATION,
+    STATISTICS_NOTE,
+    SYNTHETIC_NOTE,
+)
+from afd_bench.reports.verdicts import RULE
+
+__all__ = ["Block", "SectionView", "Report", "build", "FEATURE_ROWS"]
+
+#: features table rows shown at once; the rest (chosen less often) fold into ``<details>``
+FEATURE_ROWS = 20
+
+
+@dataclass
+class Block:
+    """A table or a figure of a section, with its heading and the line under it."""
+
+    heading: str
+    table: pd.DataFrame | None = None
+    svg: str = ""
+    caption: str = ""
+    note: str = ""
+    fold: str = ""
+    err_column: str = ""
+    level: int = 3
+
+    @property
+    def is_table(self) -> bool:
+        return self.table is not None and not self.table.empty
+
+
+@dataclass
+class SectionView:
+    """One section of the report: title, one line of facts, findings, then its blocks."""
+
+    anchor: str
+    title: str
+    line: str
+    findings: list[str]
+    blocks: list[Block] = field(default_factory=list)
+    filters: str = ""
+
+
+@dataclass
+class Report:
+    """The whole report: counts, the claims and their rule, sections, failed runs."""
+
+    title: str
+    counts: dict[str, int]
+    note: str
+    claims: pd.DataFrame
+    rule: str
+    sections: list[SectionView]
+    failed: pd.DataFrame
+    statistics: str
+    versions: list[tuple[str, str]]
+
+
+def _fmt(v: float, spec: str) -> str:
+    return "–" if not math.isfinite(v) else format(v, spec)
+
+
+def _stability(a: Analysis) -> pd.DataFrame:
+    df = stability_rows(a.section.runs, a.n_features)
+    if df.empty:
+        return df
+    rows = []
+    for r in df.to_dict("records"):
+        modal = r["modal_subset"]
+        shown = ", ".join(modal[:6]) + (f" +{len(modal) - 6}" if len(modal) > 6 else "")
+        rows.append(
+            {
+                "Method": r["method"],
+                "Seeds": str(r["seeds"]),
+                "Jaccard": _fmt(r["jaccard"], ".2f"),
+                "Kuncheva": _fmt(r["kuncheva"], ".2f"),
+                "Distinct subsets": str(r["distinct_subsets"]),
+                "Most frequent subset (share of seeds)": (
+                    f"{shown} ({100 * r['modal_fraction']:.0f}%)" if modal else "–"
+                ),
+                "Features (median)": _fmt(r["n_selected"], ".0f"),
+                "Demo accuracy (CV, median)": (
+                    "–"
+                    if not math.isfinite(r["demo_accuracy"])
+                    else f"{100 * r['demo_accuracy']:.1f}%"
+                ),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def _split_features(
+    wide: pd.DataFrame, limit: int = FEATURE_ROWS
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The first ``limit`` rows of the features table and every key feature, then the rest."""
+    if wide.empty:
+        return wide, wide
+    shown = (np.arange(len(wide)) < limit) | wide["Feature"].str.endswith(" (key)").to_numpy()
+    return wide[shown], wide[~shown]
+
+
+def _figure(heading: str, drawn: tuple[str, str] | None) -> list[Block]:
+    if drawn is None:
+        return []
+    svg, caption = drawn
+    check_svg(svg)
+    return [Block(heading, svg=svg, caption=caption)]
+
+
+def _line(a: Analysis) -> str:
+    s = a.section
+    runs = s.runs
+    ok = [r for r in runs if r.status == "ok"]
+    parts = [f"{len(ok)} of {len(runs)} runs ok", f"domain {s.domain}", f"demo set {s.demos}"]
+    if s.experiment:
+        parts.insert(0, f"experiment {s.experiment}")
+    samples = [r.metrics.get("n_demo_samples") for r in ok if r.metrics.get("n_demo_samples")]
+    episodes = [r.metrics.get("n_demo_episodes") for r in ok if r.metrics.get("n_demo_episodes")]
+    if samples:
+        demo = f"demonstrations {int(np.median(samples)):,} samples"
+        if episodes:
+            demo += f" in {int(np.median(episodes)):,} episodes"
+        parts.append(demo + " (median, after filtering)")
+    if a.max_return is not None and math.isfinite(a.max_return):
+        parts.append(f"maximum return {a.max_return:g}")
+    return "; ".join(parts) + "."
+
+
+def _demo_filters(runs: Sequence[Any]) -> str:
+    """The demo set's filter steps as one line, medians over the ok runs (empty if none)."""
+    by_step: dict[str, list[tuple[int, int]]] = {}
+    for r in runs:
+        if r.status != "ok":
+            continue
+        for step in ((r.metrics or {}).get("demo_filters") or {}).get("steps") or []:
+            by_step.setdefault(str(step["step"]), []).append((step["samples"], step["episodes"]))
+    return " → ".join(
+        f"{name} {int(np.median([s for s, _ in v])):,} samples "
+        f"({int(np.median([e for _, e in v])):,} episodes)"
+        for name, v in by_step.items()
+    )
+
+
+def _section(a: Analysis, draw: bool) -> SectionView:
+    s = a.section
+    metric_title = cmp.METRIC_TITLES.get(a.metric, a.metric)
+    blocks = [
+        Block(
+            "Comparison",
+            cmp.format_comparison(cmp.comparison_table(a), a.has_max, a.has_paper),
+            note=COMPARISON_NOTE,
+        ),
+        Block(
+            "AfD against the baselines: P(AfD > baseline)",
+            cmp.format_versus(cmp.versus_table(a)),
+            note="The probability that a seed of the AfD method scores above a seed of the "
+            "baseline, with its 95% bootstrap interval; * Welch's p < 0.05 over seeds.",
+        ),
+    ]
+    if draw:
+        blocks += _figure(f"{metric_title} as training goes on", figs.learning_curves(a))
+        blocks += _figure("Score distributions over seeds", figs.profiles(a))
+    stab = _stability(a)
+    if not stab.empty:
+        blocks.append(
+            Block(
+                "What the selectors did: stability across seeds",
+                stab,
+                note="Mean pairwise Jaccard index of the kept subsets, and Kuncheva's index "
+                "(corrected for chance: 1 the same subset every seed, about 0 random). Demo "
+                "accuracy (CV) is measured on held-out demonstrations, not in the game.",
+            )
+        )
+    shown, more = _split_features(feature_frequency_wide(feature_frequency(s.runs)))
+    if not shown.empty:
+        blocks.append(Block("Features kept by each selector (seeds)", shown))
+        if not more.empty:
+            blocks.append(Block("", more, fold=f"{len(more)} more features, chosen less often"))
+    if draw:
+        blocks += _figure("Which features each method kept", figs.selection_map(a))
+        blocks += _figure(
+            "Greedy elimination: accuracy as features are removed", figs.elimination(a)
+        )
+        blocks += _figure("Policy size as training goes on", figs.policy_size(a))
+    if s.domain == MARKOV_DOMAIN:
+        markov = markov_break_table(s.runs, max_return=a.max_return)
+        if not markov.empty:
+            blocks.append(
+                Block(
+                    "Markov break: bootstrapping vs Monte Carlo in the collapsed space",
+                    format_markov(markov),
+                    note=MARKOV_EXPLANATION,
+                )
+            )
+    blocks.append(
+        Block(
+            "",
+            cmp.format_seeds(cmp.seed_table(a), a.metric),
+            fold=f"Every seed ({len(s.runs)} runs): score, games, convergence, selection, "
+            "solver path, time",
+            err_column="Error",
+        )
+    )
+    blocks.append(
+        Block("Failed runs in this section", failed_runs_table(s.runs), err_column="error")
+    )
+    blocks.append(
+        Block(
+            "Selector warnings in this section",
+            selector_warnings_table(s.runs),
+            err_column="warning",
+        )
+    )
+    return SectionView(
+        s.anchor, s.title, _line(a), section_findings(a), blocks, _demo_filters(s.runs)
+    )
+
+
+def _claims_table(claims: Sequence[Claim], paper: bool) -> pd.DataFrame:
+    rows = []
+    for c in claims:
+        row = {"Claim": c.claim, "Section": c.section, "Our figure": c.ours, "Evidence": c.evidence}
+        if paper:
+            row["Paper"] = c.paper
+        row["Verdict"] = c.verdict + (f" ({c.reason})" if c.reason else "")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _studies(results: Sequence[Any], analyses: Sequence[Analysis], draw: bool) -> list[SectionView]:
+    tops = {a.domain: a.max_return for a in analyses}
+    out = []
+    for i, study in enumerate(studies(results, tops)):
+        blocks = [Block("Mean score at each K, with its 95% interval", study_table(study))]
+        if draw:
+            blocks += _figure("Score against demonstrations K", study_figure(study))
+        out.append(
+            SectionView(
+                f"study-{i}",
+                f"Sample efficiency: {study.domain}",
+                f"{len(study.points)} methods at {len(study.levels)} demo sets.",
+                study_findings(study),
+                blocks,
+            )
+        )
+    return out
+
+
+def versions(results: Sequence[Any]) -> list[tuple[str, str]]:
+    """Library versions from the runs' provenance (several values joined when they differ)."""
+    seen: dict[str, set[str]] = {}
+    commits: set[str] = set()
+    for r in results:
+        prov = r.provenance or {}
+        for lib, v in (prov.get("versions") or {}).items():
+            seen.setdefault(str(lib), set()).add(str(v))
+        if prov.get("git_commit"):
+            commits.add(str(prov["git_commit"]))
+    out = [(lib, ", ".join(sorted(vs))) for lib, vs in sorted(seen.items())]
+    if commits:
+        out.append(("git commit", ", ".join(sorted(c[:12] for c in commits))))
+    return out
+
+
+def build(
+    results: Sequence[Any],
+    title: str = "afd_bench report",
+    suite: SuiteInfo | None = None,
+    draw: bool = True,
+    registry: bool = True,
+) -> Report:
+    """The report of ``results`` (``draw``: with figures; ``registry``: may load plugins)."""
+    results = list(results)
+    info = suite or SuiteInfo()
+    analyses = [analyse(s, info, registry) for s in sections(results, info)]
+    claims = [c for a in analyses for c in section_claims(a)]
+    paper = info.is_paper or any(a.has_paper for a in analyses)
+    # a study of demonstrations against K sums up many sections: it comes first
+    views = _studies(results, analyses, draw) + [_section(a, draw) for a in analyses]
+    statuses = [r.status for r in results]
+    counts = {
+        "runs": len(results),
+        "ok": statuses.count("ok"),
+        "failed": statuses.count("failed"),
+        "timeout": statuses.count("timeout"),
+        "other": sum(s not in ("ok", "failed", "timeout") for s in statuses),
+    }
+    return Report(
+        title=title,
+        counts=counts,
+        note=SYNTHETIC_NOTE if paper else "",
+        claims=_claims_table(claims, paper and any(c.paper for c in claims)),
+        rule=RULE,
+        sections=views,
+        failed=failed_runs_table(results),
+        statistics=STATISTICS_NOTE,
+        versions=versions(results),
+    )
