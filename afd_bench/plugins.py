@@ -3,11 +3,13 @@
 Built-in plugins are modules listed in ``DEFAULT_PLUGINS``; they are registered exactly like
 third-party ones, which come from the ``afd_bench`` entry-point group.  Entry points are loaded
 one at a time so that a broken plugin only costs a warning.  Set ``AFD_BENCH_DISABLE_PLUGINS=1``
-(or pass ``--no-plugins`` on the command line) to skip third-party plugins.
+(or pass ``--no-plugins`` on the command line) to skip third-party plugins.  Teachers that
+plugins add to a domain (``afd_register_teachers``) join its own wherever ``build`` makes it.
 """
 
 from __future__ import annotations
 
+import copy
 import importlib
 import importlib.metadata as md
 import inspect
@@ -29,7 +31,7 @@ from afd_bench.errors import (
     PluginLoadWarning,
     did_you_mean,
 )
-from afd_bench.registry import Entry, Origin, Registry
+from afd_bench.registry import Entry, Origin, Registry, TeacherRegistry
 from afd_bench.version import __version__
 
 ENTRY_POINT_GROUP = "afd_bench"
@@ -48,6 +50,7 @@ DEFAULT_PLUGINS = (
     "afd_bench.selectors.sklearn",
     "afd_bench.selectors.cfs",
     "afd_bench.solvers.monte_carlo",
+    "afd_bench.solvers.mc_prior",
     "afd_bench.solvers.sarsa_lambda",
     "afd_bench.solvers.q_learning",
     "afd_bench.solvers.direct_lfd",
@@ -67,6 +70,7 @@ class Plugins:
     selectors: Registry = field(default_factory=lambda: Registry("selector"))
     solvers: Registry = field(default_factory=lambda: Registry("solver"))
     suites: Registry = field(default_factory=lambda: Registry("suite"))
+    teachers: TeacherRegistry = field(default_factory=TeacherRegistry)
     problems: list[str] = field(default_factory=list)
 
     def registry(self, kind: str) -> Registry:
@@ -78,7 +82,8 @@ class Plugins:
         }[kind]
 
     def entries(self) -> list[Entry]:
-        return [e for k in KINDS for e in self.registry(k).entries()]
+        """Every registered entry: the kinds' by name, then the teachers added to domains."""
+        return [e for k in KINDS for e in self.registry(k).entries()] + self.teachers.entries()
 
 
 def _distribution_of(module_name: str, cache: dict[str, Any]) -> tuple[str, str]:
@@ -190,6 +195,7 @@ _HOOKS = {
     "selector": "afd_register_selectors",
     "solver": "afd_register_solvers",
     "suite": "afd_register_suites",
+    "teachers": "afd_register_teachers",
 }
 
 
@@ -205,7 +211,7 @@ def collect(pm: pluggy.PluginManager) -> Plugins:
     dists: dict[str, tuple[str, str]] = getattr(pm, "afd_distributions", {})
     cache: dict[str, Any] = {}
     for kind, hook_name in _HOOKS.items():
-        registry = plugins.registry(kind)
+        registry: Any = plugins.teachers if kind == "teachers" else plugins.registry(kind)
         hook = getattr(pm.hook, hook_name)
         # get_hookimpls() is in registration order (built-ins, then entry points, then
         # extras); calling the hook would run them newest first.  Keep registration order,
@@ -215,14 +221,13 @@ def collect(pm: pluggy.PluginManager) -> Plugins:
             module = getattr(impl.plugin, "__name__", plugin_name)
             package, version = dists.get(plugin_name) or _distribution_of(module, cache)
             registry._origin = Origin(module, package, version)
-            before = set(registry._entries)
+            before = copy.copy(registry._entries)
             try:
                 impl.function(registry=registry)
             except DuplicatePluginError:
                 raise
             except Exception as exc:
-                for name in set(registry._entries) - before:  # all or nothing per plugin
-                    del registry._entries[name]
+                registry._entries = before  # all or nothing per plugin
                 _warn(
                     plugins,
                     f"afd_bench plugin {module!r} from {package} failed while "
@@ -352,7 +357,7 @@ def build(kind: str, name: str, params: dict[str, Any] | None = None) -> Any:
     cls, factory, argument = resolve(kind, name)
     check_params(kind, name, params)
     try:
-        return cls(**params) if factory is None else factory(argument, **params)
+        obj = cls(**params) if factory is None else factory(argument, **params)
     except TypeError as exc:
         unexpected = re.search(r"unexpected keyword argument '([^']+)'", str(exc))
         if unexpected and unexpected.group(1) in params and factory is not None:
@@ -365,6 +370,37 @@ def build(kind: str, name: str, params: dict[str, Any] | None = None) -> Any:
                     f"parameters: {', '.join(known) or '(none)'}."
                 ) from exc
         raise InputError(f"bad parameters for {kind} {name!r}: {exc}") from exc
+    if kind == "domain":
+        add_teachers(obj)
+    return obj
+
+
+def add_teachers(env: Any) -> Any:
+    """Give the domain instance ``env`` the teachers plugins add to it; returns ``env``.
+
+    They follow the domain's own in ``env.teachers()`` (``Domain.added_teachers``); a name
+    one of its own teachers has already is a ``DuplicatePluginError``.
+    """
+    spell = getattr(env, "spec_name", None)
+    spelled = spell() if callable(spell) else str(getattr(env, "name", ""))
+    found = load_plugins().teachers.for_domain(spelled, env)
+    if not found:
+        return env
+    own = {t.name for t in env.teachers()}
+    for teacher, origin in found:
+        if teacher.name in own:
+            raise DuplicatePluginError(
+                f"{origin} adds a teacher named {teacher.name!r} to domain {spelled!r}, "
+                "which has its own teacher of that name"
+            )
+    env.added_teachers = tuple(t for t, _ in found)
+    env.added_teacher_origins = tuple(o for _, o in found)
+    return env
+
+
+def _teacher_json(teacher: Any) -> dict[str, Any]:
+    to_json = getattr(teacher, "to_json", None)
+    return dict(to_json()) if callable(to_json) else {"name": teacher.name}
 
 
 def resolved_params(kind: str, name: str, params: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -393,6 +429,12 @@ def resolved_params(kind: str, name: str, params: dict[str, Any] | None = None) 
     own = getattr(obj, "params", None)
     if callable(own):
         out.update(own())
+    added = getattr(obj, "added_teachers", ())
+    if kind == "domain" and added:  # a plugin's teachers make the demonstrations
+        origins = getattr(obj, "added_teacher_origins", ())
+        out["added_teachers"] = [
+            {**_teacher_json(t), **o.to_json()} for t, o in zip(added, origins, strict=True)
+        ]
     close = getattr(obj, "close", None)
     if kind == "domain" and callable(close):
         close()

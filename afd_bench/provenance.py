@@ -22,6 +22,8 @@ from pathlib import Path
 from typing import Any
 
 from afd_bench.demos import default_keep
+from afd_bench.demos.minari_io import PREFIX as MINARI_PREFIX
+from afd_bench.demos.minari_io import dataset_digest
 from afd_bench.plugins import plugin_entry, resolve, resolved_params
 from afd_bench.records import RunSpec
 from afd_bench.version import __version__
@@ -30,8 +32,13 @@ FILE_SUFFIXES = (".csv", ".parquet")
 
 
 def looks_like_file(demos: str) -> bool:
-    """Whether a demo set names a file (``.csv``/``.parquet``, or a path with a slash)."""
-    return demos.lower().endswith(FILE_SUFFIXES) or "/" in demos or os.sep in demos
+    """Whether a demo set names a file or dataset (``.csv``/``.parquet``, a path, ``minari:``)."""
+    return (
+        demos.startswith(MINARI_PREFIX)
+        or demos.lower().endswith(FILE_SUFFIXES)
+        or "/" in demos
+        or os.sep in demos
+    )
 
 
 def file_digest(path: str | Path) -> str:
@@ -98,7 +105,9 @@ class Identities:
             "keep": spec.keep or default_keep(domain_cls),
             "drop_idle": True if spec.drop_idle is None else spec.drop_idle,
         }
-        if looks_like_file(spec.demos):
+        if spec.demos.startswith(MINARI_PREFIX):
+            demos["sha256"] = dataset_digest(spec.demos)
+        elif looks_like_file(spec.demos):
             demos["sha256"] = file_digest(spec.demos)
         spec_json = json.loads(spec.canonical())
         return {"spec": spec_json, "plugins": plugins, "demos": demos, "afd_bench": __version__}

@@ -341,3 +341,29 @@ def suite_rows(d: dict) -> list[Row]:
             {"wall_seconds": wall, "budget_seconds": budget, "runs": runs},
         )
     ]
+
+
+def mc_prior_rows(d: dict) -> list[Row]:
+    """Episodes to the success target: ``mc-prior`` against plain ``mc`` (medians over seeds)."""
+    mc, prior = d["summary"]["mc"], d["summary"]["mc-prior"]
+    goal = d.get("goals", {}).get("ratio_max", 0.5)
+
+    def shown(x: float | None) -> str:
+        return f"> {d['budget']:,}" if x is None else f"{x:,.0f}"
+
+    ratio = d["ratio"]
+    bound = "< " if d.get("ratio_is_bound") else ""
+    seeds = len(d["runs"]) // 2
+    return [
+        Row(
+            "mc-prior",
+            f"episodes to {d['target']:.0%} success, {d['domain']} (demos {d['demos']}, "
+            f"{d['selector']} features; median of {seeds} seeds): mc-prior vs mc",
+            shown(prior["median_reached"]),
+            f"mc {shown(mc['median_reached'])}",
+            f"{bound}{times(ratio)} mc's episodes" if ratio is not None else "—",
+            f"≤ {goal:g}× mc's episodes",
+            check((ratio is not None and ratio <= goal, f"over {goal:g}×")),
+            {"ours": prior["median_reached"], "peer": mc["median_reached"], "ratio": ratio},
+        )
+    ]

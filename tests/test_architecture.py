@@ -29,7 +29,7 @@ LAYERS = [
         "grids of runs",
         {"grid", "settings_check", "dask_client", "store", "lock", "executors", "compare"},
     ),
-    ("outputs", {"reports", "describe", "progress", "api"}),
+    ("outputs", {"reports", "describe", "progress", "api", "play"}),
     ("entry points", {"cli", "__main__", "testing"}),
 ]
 LAYER_OF = {unit: i for i, (_, units) in enumerate(LAYERS) for unit in units}

@@ -192,3 +192,21 @@ def test_growth_series():
     series = selection_series(selection)
     assert series["features"] == {"cfs": [(50, 0.1), (100, 0.3)], "l1": [(50, 1.0), (100, 2.5)]}
     assert series["samples"] == {"cfs": [(1000, 0.1), (4000, 0.5)]}
+
+
+def _prior(mc_reached, prior_reached, ratio, bound=False):
+    summary = {"mc": {"median_reached": mc_reached}, "mc-prior": {"median_reached": prior_reached}}
+    return {
+        "domain": "frogger", "demos": "all", "selector": "cfs-voting", "budget": 20000,
+        "target": 0.95, "goals": {"ratio_max": 0.5}, "ratio": ratio, "ratio_is_bound": bound,
+        "summary": summary, "runs": [{}] * 20,
+    }  # fmt: skip
+
+
+def test_mc_prior_row_reads_the_ratio_and_its_bound():
+    [row] = _rows(build_table({"mc-prior": _prior(10300.0, 400.0, 400 / 10300)}), "mc-prior")
+    assert row.result == "met" and row.ours == "400" and row.peer == "mc 10,300"
+    assert row.ratio == "0.04× mc's episodes" and "median of 10 seeds" in row.what
+    [row] = _rows(build_table({"mc-prior": _prior(None, 16000.0, 0.8, bound=True)}), "mc-prior")
+    assert row.peer == "mc > 20,000" and row.ratio.startswith("< 0.80×")
+    assert row.result == "not met: over 0.5×"

@@ -3,9 +3,10 @@
 A fresh virtual environment sees the running one (where afd_bench is installed), gets
 ``examples/afd-bench-variance`` with ``pip install``, and then ``python -m afd_bench`` in it
 must list the plugin's ``variance`` selector with its distribution and version and run a
-comparison with it, and a comparison on the plugin's ``gridwalk`` domain must train on the
-domain's compiled kernel.  The plugin's own tests (afd_bench's ``check_selector``,
-``check_domain`` and ``check_kernel``) run there too.
+comparison with it, a comparison on the plugin's ``gridwalk`` domain must train on the
+domain's compiled kernel, and one on ``gym:FrozenLake-v1`` must record its demonstrations
+from the teachers the plugin adds to it.  The plugin's own tests (afd_bench's
+``check_selector``, ``check_domain`` and ``check_kernel``) run there too.
 """
 
 from __future__ import annotations
@@ -138,6 +139,8 @@ def test_installed_plugin_is_listed_with_its_distribution(plugin_python, tmp_pat
     assert builtin["all"]["package"] == "afd-bench"
     gridwalk = [e for e in entries if e["kind"] == "domain" and e["name"] == "gridwalk"]
     assert [e["package"] for e in gridwalk] == [META["name"]], out
+    teachers = [e for e in entries if e["kind"] == "teachers"]
+    assert [(e["name"], e["package"]) for e in teachers] == [("gym:FrozenLake*", META["name"])]
 
 
 def test_installed_plugin_runs_in_a_comparison(plugin_python, tmp_path):
@@ -233,6 +236,54 @@ def test_plugin_domain_trains_on_its_compiled_kernel(plugin_python, tmp_path):
     # the teachers' demonstrations point to gridwalk's key features, where mc finds the optimum
     assert json.loads(selected) == ["x", "y"]
     assert json.loads(metrics)["final_mean"] == 7.0
+
+
+def test_plugin_teachers_record_a_gym_domains_demonstrations(plugin_python, tmp_path):
+    out_dir = tmp_path / "results"
+    _run(
+        [
+            str(plugin_python),
+            "-m",
+            "afd_bench",
+            "compare",
+            "--domain",
+            "gym:FrozenLake-v1",
+            "--selectors",
+            "all",
+            "--solvers",
+            "teacher",
+            "--seeds",
+            "1",
+            "--jobs",
+            "1",
+            "--set",
+            "domain.make_kwargs={is_slippery=false}",
+            "--set",
+            "demo_episodes=5",
+            "-o",
+            str(out_dir),
+        ],
+        tmp_path,
+    )
+    db = sqlite3.connect(out_dir / "results.sqlite")
+    try:
+        rows = db.execute("SELECT status, error, metrics, info, provenance FROM runs").fetchall()
+    finally:
+        db.close()
+    assert len(rows) == 1, rows
+    status, error, metrics, info, provenance = rows[0]
+    assert status == "ok", error
+    # no --demos: five games each of the plugin's skater and stumbler were recorded
+    assert json.loads(metrics)["n_demo_episodes"] == 10
+    per_teacher = json.loads(info)["per_teacher"]
+    assert sorted(per_teacher) == ["skater", "stumbler"]
+    assert per_teacher["skater"] == 1.0  # the still lake's shortest way, every game
+    domain = json.loads(provenance)["identity_components"]["plugins"]["domain"]
+    added = domain["params"]["added_teachers"]
+    assert [(t["name"], t["package"], t["version"]) for t in added] == [
+        ("skater", META["name"], META["version"]),
+        ("stumbler", META["name"], META["version"]),
+    ]
 
 
 def test_plugin_authors_tests_pass_against_the_installed_plugin(plugin_python):

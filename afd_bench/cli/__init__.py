@@ -7,6 +7,10 @@
     afd-bench describe domain|selector|solver|suite NAME [--json]
     afd-bench demos DOMAIN --teachers all|best|NAME --episodes N -o FILE [--seed S]
                     [--param k=v ...]
+    afd-bench demos import DATASET_ID -o FILE [--domain D]
+    afd-bench demos export DEMOS DATASET_ID [--domain D] [--author NAME] [--description TEXT]
+    afd-bench play DOMAIN -o FILE [--teacher NAME] [--speed STEPS_PER_S] [--practice N]
+                   [--games N] [--seed S]
     afd-bench select DEMOS --selector NAME [--param k=v ...] [--domain D]
                      [--keep successful|all] [--keep-idle] [--json]
     afd-bench compare [SUITE] [--domain D --demos ... --selectors a,b --solvers x,y --seeds N]
@@ -56,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command is None:
             raise UsageError(
-                "a command is required: list, describe, demos, select, compare, "
+                "a command is required: list, describe, demos, play, select, compare, "
                 "report or status (see 'afd-bench --help')"
             )
         return COMMANDS[args.command](args)

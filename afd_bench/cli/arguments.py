@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+from collections.abc import Callable
 from typing import Any
 
 from afd_bench.errors import InputError
@@ -21,10 +22,24 @@ class UsageError(InputError):
 
 
 class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser that raises instead of printing usage and exiting."""
+    """An ArgumentParser that raises instead of printing usage and exiting.
+
+    ``delegates`` maps a first word to the parser of the rest of the line, so that
+    ``demos import ...`` and ``demos export ...`` have their own arguments beside
+    ``demos DOMAIN``; the word is stored as ``subcommand``.
+    """
+
+    delegates: dict[str, Callable[[], argparse.ArgumentParser]] = {}
 
     def error(self, message: str):  # type: ignore[override]
         raise UsageError(f"{message} (see '{self.prog} --help')")
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        if args and args[0] in self.delegates:
+            parsed, rest = self.delegates[args[0]]().parse_known_args(args[1:], namespace)
+            parsed.subcommand = args[0]
+            return parsed, rest
+        return super().parse_known_args(args, namespace)
 
 
 def _global_options(parser: argparse.ArgumentParser, suppress: bool) -> None:
@@ -53,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_list(sub)
     _add_demos(sub)
+    _add_play(sub)
     _add_select(sub)
     _add_compare(sub)
     _add_describe(sub)
@@ -68,7 +84,14 @@ def _add_list(sub: Any) -> None:
 
 
 def _add_demos(sub: Any) -> None:
-    c = sub.add_parser("demos", help="record demonstrations of a domain's teachers")
+    c = sub.add_parser(
+        "demos",
+        help="record demonstrations of a domain's teachers; import or export Minari datasets",
+        epilog="Also: 'afd-bench demos import DATASET_ID -o FILE' (a local Minari dataset to "
+        "a demonstrations file) and 'afd-bench demos export DEMOS DATASET_ID' (the other way); "
+        "see 'afd-bench demos import --help'.",
+    )
+    c.delegates = {"import": _demos_import_parser, "export": _demos_export_parser}
     c.add_argument("domain", metavar="DOMAIN")
     c.add_argument(
         "--teachers",
@@ -103,9 +126,100 @@ def _add_demos(sub: Any) -> None:
     _global_options(c, suppress=True)
 
 
+def _demos_import_parser() -> argparse.ArgumentParser:
+    c = _Parser(
+        prog="afd-bench demos import",
+        description="Write a local Minari dataset as a demonstrations file (nothing is "
+        "downloaded; the Minari root is MINARI_DATASETS_PATH, else ~/.minari/datasets).",
+    )
+    c.add_argument("dataset", metavar="DATASET_ID", help="a local dataset, e.g. blackjack/me-v0")
+    c.add_argument(
+        "-o", "--output", required=True, metavar="FILE", help="the .csv or .parquet file to write"
+    )
+    c.add_argument(
+        "--domain",
+        metavar="D",
+        help="the domain to check the dataset against (default: the one it records)",
+    )
+    _global_options(c, suppress=True)
+    return c
+
+
+def _demos_export_parser() -> argparse.ArgumentParser:
+    c = _Parser(
+        prog="afd-bench demos export",
+        description="Write demonstrations as a new local Minari dataset (in the arrow format; "
+        "the root is MINARI_DATASETS_PATH, else ~/.minari/datasets).",
+    )
+    c.add_argument("demos", metavar="DEMOS", help="a .csv/.parquet file or minari:DATASET_ID")
+    c.add_argument("dataset", metavar="DATASET_ID", help="the new dataset's id, e.g. me/frogger-v0")
+    c.add_argument(
+        "--domain",
+        metavar="D",
+        help="the domain the demonstrations are of (default: the one they record)",
+    )
+    c.add_argument("--author", metavar="NAME", help="the dataset's author")
+    c.add_argument("--description", metavar="TEXT", help="the dataset's description")
+    _global_options(c, suppress=True)
+    return c
+
+
+def _add_play(sub: Any) -> None:
+    c = sub.add_parser(
+        "play",
+        help="record a person playing a domain in the terminal (frogger, pong)",
+        description="Play a domain with the arrow keys; every finished game is added to FILE "
+        "at once (a step with no key pressed is the domain's idle action). SPACE starts a "
+        "game, q or Ctrl-C stops.",
+    )
+    c.add_argument("domain", metavar="DOMAIN", help="frogger or pong")
+    c.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="FILE",
+        help="the .csv or .parquet file to add the games to (created if missing)",
+    )
+    c.add_argument(
+        "--teacher", default="human", metavar="NAME", help="the player's name (default: human)"
+    )
+    c.add_argument(
+        "--speed",
+        type=_positive_float,
+        default=None,
+        metavar="STEPS_PER_S",
+        help="steps per second (default: 7 for frogger, as in the paper; 10 for pong)",
+    )
+    c.add_argument(
+        "--practice",
+        type=_count,
+        default=0,
+        metavar="N",
+        help="practice games first, not recorded (default 0)",
+    )
+    c.add_argument(
+        "--games",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="stop after N recorded games (default: when the player presses q)",
+    )
+    c.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed of the games' starts (game K of a teacher is the same game for every "
+        "player of one seed; default 0)",
+    )
+    _global_options(c, suppress=True)
+
+
 def _add_select(sub: Any) -> None:
     c = sub.add_parser("select", help="run a feature selector on a demonstrations file")
-    c.add_argument("demos", metavar="DEMOS", help="a .csv or .parquet demonstrations file")
+    c.add_argument(
+        "demos", metavar="DEMOS", help="a .csv or .parquet demonstrations file, or minari:ID"
+    )
     c.add_argument("--selector", required=True, metavar="NAME")
     c.add_argument(
         "--param",
@@ -142,7 +256,10 @@ def _add_compare(sub: Any) -> None:
     )
     c.add_argument("--domain", metavar="D", help="only the suite's experiments on domain D")
     c.add_argument(
-        "--demos", type=_names, metavar="all|best|first:K|FILE", help="demo sets, comma-separated"
+        "--demos",
+        type=_names,
+        metavar="all|best|first:K|FILE",
+        help="demo sets, comma-separated (a FILE may be minari:DATASET_ID)",
     )
     c.add_argument("--selectors", type=_names, metavar="a,b", help="selectors (a grid)")
     c.add_argument("--solvers", type=_names, metavar="x,y", help="solvers (a grid)")
@@ -269,6 +386,16 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
     return value
 
 

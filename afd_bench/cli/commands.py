@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from afd_bench.cli.arguments import FORMATS
+from afd_bench.cli.demos_io import DEMOS_IO
+from afd_bench.cli.play_command import cmd_play
 from afd_bench.errors import AfdBenchError, InputError, PluginError, did_you_mean
 from afd_bench.plugins import KINDS, PluginLoadWarning, build, load_plugins
 from afd_bench.progress import ProgressPrinter, score_text
@@ -47,9 +49,10 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(json.dumps({"plugins": rows, "problems": list(plugins.problems)}, indent=2))
         return 0
     width = max([len(r["name"]) for r in rows] + [4])
-    for kind in KINDS:
+    extra = sorted({r["kind"] for r in rows} - set(KINDS))  # e.g. teachers added by a plugin
+    for kind in (*KINDS, *extra):
         kind_rows = [r for r in rows if r["kind"] == kind]
-        print(f"{kind}s:")
+        print(f"{kind if kind.endswith('s') else kind + 's'}:")
         if not kind_rows:
             print("  (none)")
         for r in kind_rows:
@@ -65,6 +68,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 # -- demos ------------------------------------------------------------------------------------
 def cmd_demos(args: argparse.Namespace) -> int:
+    if getattr(args, "subcommand", None):  # demos import / demos export
+        return DEMOS_IO[args.subcommand](args)
     # lazy: start-up time (`afd-bench --version` should not load the stack)
     from afd_bench.experiment import best_teacher, recorded_demos
 
@@ -289,8 +294,8 @@ def cmd_describe(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     # lazy: start-up time (`afd-bench --version` should not load the stack)
     import afd_bench.reports as reports
+    from afd_bench.reports.layout import suite_info
 
-    _plugins()
     folder = Path(args.dir)
     fmt = args.format
     if fmt is None:
@@ -304,14 +309,19 @@ def cmd_report(args: argparse.Namespace) -> int:
         _check_output_file(Path(args.output))
     with Store(folder, create=False) as store:
         results = store.results()
-        title = store.meta().get("last_compare", {}).get("title", f"afd-bench: {folder}")
+        meta = store.meta()
+    title = (meta.get("last_compare") or {}).get("title", f"afd-bench: {folder}")
+    suite = suite_info(meta)
+    # The plugin registry (seconds to load) only for a folder from before compare recorded
+    # its domains' ranges; the report itself needs no plugin.
+    registry = not suite.domains
     if fmt == "html":
         path = Path(args.output) if args.output else folder / "report.html"
         _check_output_file(path)
-        reports.write_html(results, path, title=title)
+        reports.write_html(results, path, title=title, suite=suite, registry=registry)
         print(f"wrote {path} ({len(results)} runs)")
         return 0
-    text = reports.render(results, fmt)
+    text = reports.render(results, fmt, title=title, suite=suite, registry=registry)
     if args.output:
         Path(args.output).write_text(text, encoding="utf-8")
         print(f"wrote {args.output} ({len(results)} runs)", file=sys.stderr)
@@ -400,6 +410,7 @@ def cmd_status(args: argparse.Namespace) -> int:
 COMMANDS = {
     "list": cmd_list,
     "demos": cmd_demos,
+    "play": cmd_play,
     "select": cmd_select,
     "compare": cmd_compare,
     "describe": cmd_describe,

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
+from afd_bench.demos.minari_io import is_minari, read_minari, recorded_minari_domain
 from afd_bench.demos.table import META_PREFIX, OPTIONAL, PARQUET_KEY, REQUIRED, Demonstrations
 from afd_bench.errors import DemonstrationsError
 from afd_bench.validation import is_integer
@@ -206,7 +207,10 @@ def recorded_domain(path: str | Path) -> str:
 
     Only the CSV metadata line or the Parquet schema is read; a file whose metadata cannot
     be read that way is read whole, so its problem is reported as ``read_demos`` reports it.
+    A Minari dataset (``minari:DATASET_ID``) is asked for the domain its metadata records.
     """
+    if is_minari(path):
+        return recorded_minari_domain(path)
     p = Path(path)
     try:
         if p.suffix.lower() == ".parquet":
@@ -231,7 +235,12 @@ def read_demos(path: str | Path, domain: Any = None) -> Demonstrations:
     a feature whose cardinality is its largest value plus one.  With ``domain`` (a Domain
     instance) the result is bound to it (``Demonstrations.bind``): features matched by name,
     cardinalities and actions checked, a mismatch a ``DemonstrationsError`` naming both sides.
+    ``minari:DATASET_ID`` reads a local Minari dataset instead (``minari_io.read_minari``),
+    checked and bound the same way.
     """
+    if is_minari(path):
+        demos = read_minari(path)
+        return demos if domain is None else demos.bind(domain, str(path))
     path = Path(path)
     df, meta = _read_raw(path)
     if len(df.columns) == 0 or len(df) == 0:

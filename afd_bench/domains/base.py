@@ -5,7 +5,9 @@ A domain describes its features (``feature_names``, ``cardinalities``, optional
 teacher "takes" by pressing nothing), the figure it reports (``metric``: ``"return"`` or
 ``"success_rate"``; ``max_return`` where one exists), its discount ``gamma``, and the
 ground-truth ``key_features`` used only to score selectors.  ``teachers()`` returns the
-synthetic demonstrators standing in for the paper's human subjects.
+synthetic demonstrators standing in for the paper's human subjects: the domain's own, then
+those plugins add to it (``afd_register_teachers``; ``added_teachers``, set where the plugin
+registry builds the domain) -- a subclass overrides ``teachers()`` for its own only.
 
 ``reset(seed=..., options={"exploring_start": True})`` starts from a random *reachable*
 state, for Monte Carlo control with exploring starts.  ``score_policy(policy)`` may return
@@ -16,7 +18,8 @@ domain-specific scores of a learned policy (e.g. whether it is optimal in every 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -84,6 +87,16 @@ class Domain(gym.Env):
     #: episodes each teacher records for a demo set when a run does not say (None: each
     #: teacher's own ``params["episodes"]``, else 20)
     default_demo_episodes: int | None = 20
+    #: teachers plugins added to this instance (``afd_register_teachers``); ``teachers()``
+    #: returns them after the domain's own.  ``added_teacher_origins``: the plugin of each
+    added_teachers: tuple[Teacher, ...] = ()
+    added_teacher_origins: tuple[Any, ...] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__.get("teachers")
+        if callable(own) and not getattr(own, "_adds_plugin_teachers", False):
+            cls.teachers = _with_added_teachers(own)  # type: ignore[method-assign]
 
     def _init_spaces(self) -> None:
         """Set the Gymnasium spaces from ``cardinalities`` and ``action_names``."""
@@ -93,8 +106,8 @@ class Domain(gym.Env):
         self.action_space = gym.spaces.Discrete(len(self.action_names))
 
     def teachers(self) -> Sequence[Teacher]:
-        """The domain's synthetic demonstrators (none by default)."""
-        return []
+        """The domain's synthetic demonstrators (none by default), then those plugins added."""
+        return list(self.added_teachers)
 
     def score_policy(self, policy: Any) -> dict[str, float]:
         """Domain-specific scores of a learned policy, stored with the run's metrics.
@@ -133,3 +146,21 @@ class Domain(gym.Env):
             "max_steps": self.max_steps,
             "key_features": list(self.key_features),
         }
+
+
+def _with_added_teachers(own: Callable[[Domain], Sequence[Teacher]]) -> Callable[..., Any]:
+    """A subclass's ``teachers()`` followed by the instance's ``added_teachers``.
+
+    Each added teacher appears once, also when an override extends ``super().teachers()``.
+    """
+
+    @functools.wraps(own)
+    def teachers(self: Domain) -> list[Teacher]:
+        mine = list(own(self))
+        return mine + [t for t in self.added_teachers if not any(t is m for m in mine)]
+
+    teachers._adds_plugin_teachers = True  # type: ignore[attr-defined]
+    return teachers
+
+
+Domain.teachers._adds_plugin_teachers = True  # type: ignore[attr-defined]

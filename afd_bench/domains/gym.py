@@ -9,7 +9,9 @@ Actions must be ``Discrete``.
 Exploring starts are generic: from a normal reset the adapter takes up to
 ``exploring_steps`` uniformly random actions, so the start is a state a game can really
 reach (an arbitrary state vector may be unreachable or already lost).  Such envs have no
-built-in teachers: give demonstrations as a file.
+teachers of their own: give demonstrations as a file, or use a plugin that adds teachers to
+``gym:<env id>`` (the ``afd_register_teachers`` hook; the example plugin does it for
+FrozenLake).
 """
 
 from __future__ import annotations

@@ -71,12 +71,47 @@ def _epsilon(eps, decay, eps_min, i):
     return max(eps_min, eps * decay**i)
 
 
-@numba.njit((*_KERNEL_TABLE, N2, N2, F, B, F, INT, INT, INT, INT, INT, I64, I64, F64), cache=True)
+@numba.njit(cache=True, inline="always")
+def _prior_index(prior_rows, r):
+    """Where row ``r`` is among the sorted ``prior_rows`` (-1: no prior for it)."""
+    if prior_rows.size == 0 or r < 0:
+        return -1
+    i = np.searchsorted(prior_rows, r)
+    if i < prior_rows.size and prior_rows[i] == r:
+        return i
+    return -1
+
+
+@numba.njit(cache=True, inline="always")
+def _draw(counts):
+    """An action drawn with probability proportional to ``counts`` (whole numbers, not all 0)."""
+    u = np.random.random() * counts.sum()
+    last = 0
+    for a in range(counts.size):
+        if counts[a] > 0.0:
+            last = a
+            u -= counts[a]
+            if u < 0.0:
+                return a
+    return last
+
+
+@numba.njit(
+    (*_KERNEL_TABLE, N2, N2, F, B, F, INT, INT, INT, INT, INT, I64, I64, F64, I64, Q2, Q2, F, F),
+    cache=True,
+)
 def mc_batch(
     reset, step, observe, s, feats, buf, radix, exact, meta, slots, keys, q, n, aux,
     gamma, exploring, epsilon, start, episodes, steps_left, room, seed, rows, acts, rewards,
+    prior_rows, prior_counts, prior_weights, explore, decay,
 ):  # fmt: skip
-    """Monte Carlo control with exploring starts (``solvers.monte_carlo``); (episodes, steps)."""
+    """Monte Carlo control with exploring starts (``solvers.monte_carlo``); (episodes, steps).
+
+    The demonstrations' prior of ``mc-prior`` (``solvers.demo_prior``): in the table rows
+    ``prior_rows`` (sorted), an exploratory action is drawn from ``prior_counts`` with
+    probability ``explore * decay**episode``, and a first-visit average counts the pair's
+    ``prior_weights`` as returns already seen.  ``mc`` passes no rows: plain Monte Carlo.
+    """
     np.random.seed(seed)
     n_actions = q.shape[1]
     first = np.zeros(rows.size, dtype=np.bool_)  # first visits of the episode's pairs
@@ -84,12 +119,16 @@ def mc_batch(
     while done < episodes and (steps_left < 0 or total < steps_left):
         if _must_grow(meta, room):
             break
+        guide = _epsilon(explore, decay, 0.0, start + done)
         reset(s, exploring)
         t = 0
         while True:
             r = _row(observe, s, feats, buf, radix, exact, meta, slots, keys, True)
+            k = _prior_index(prior_rows, r)
             if (t == 0 and exploring) or r < 0:
                 a = np.random.randint(0, n_actions)
+            elif k >= 0 and guide > 0.0 and np.random.random() < guide:
+                a = _draw(prior_counts[k])
             elif epsilon > 0.0 and np.random.random() < epsilon:
                 a = np.random.randint(0, n_actions)
             else:
@@ -112,7 +151,11 @@ def mc_batch(
             if first[i]:
                 r, a = rows[i], acts[i]
                 n[r, a] += 1
-                q[r, a] += (g - q[r, a]) / n[r, a]
+                k = _prior_index(prior_rows, r)
+                if k >= 0:
+                    q[r, a] += (g - q[r, a]) / (n[r, a] + prior_weights[k, a])
+                else:
+                    q[r, a] += (g - q[r, a]) / n[r, a]
         total += t
     return done, total
 

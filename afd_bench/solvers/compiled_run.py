@@ -24,7 +24,8 @@ from afd_bench.domains.base import Domain
 from afd_bench.domains.kernel import OBSERVE, RESET, STEP, Kernel
 from afd_bench.solvers.base import COMPILED, LearnResult, Task
 from afd_bench.solvers.compiled_episodes import evaluate_greedy, mc_batch, q_batch, sarsa_batch
-from afd_bench.solvers.compiled_table import CompiledTable
+from afd_bench.solvers.compiled_table import CompiledTable, find_row
+from afd_bench.solvers.demo_prior import DemoPrior
 from afd_bench.solvers.evaluation import Evaluation, train_loop
 from afd_bench.solvers.tabular import GreedyTablePolicy
 
@@ -115,14 +116,31 @@ class CompiledRun:
     def _seed(self) -> int:
         return int(self.rng.integers(2**31 - 1))
 
-    def monte_carlo(self, exploring: bool, epsilon: float) -> LearnResult:
-        """``mc`` (``solvers.monte_carlo``) in compiled code."""
+    def row_of(self, obs: np.ndarray) -> int:
+        """The table row of a full observation's abstract state, created if need be.
+
+        -1 when a capped hashed table refuses a new state.  For seeding a table before
+        training (``mc-prior``'s demonstrations); compiled code finds rows itself.
+        """
+        t = self.table
+        t.ensure_room(1)
+        return int(find_row(np.int64(t.key(obs)), t.meta, t.slots, t.slot_keys, True))
+
+    def monte_carlo(
+        self, exploring: bool, epsilon: float, prior: DemoPrior | None = None
+    ) -> LearnResult:
+        """``mc`` (``solvers.monte_carlo``) in compiled code; ``mc-prior`` with ``prior``."""
         gamma, t = float(self.env.gamma), self.table
+        p = DemoPrior.empty(t.n_actions) if prior is None else prior
+        rows = np.ascontiguousarray(p.rows, dtype=np.int64)
+        counts = np.ascontiguousarray(p.counts, dtype=np.float64)
+        weights = np.ascontiguousarray(p.weights, dtype=np.float64)
 
         def batch(start: int, episodes: int, steps_left: int, seed: int) -> tuple[int, int]:
             return mc_batch(  # type: ignore[call-arg]  # a numba dispatcher
                 *self.args(), t.n, t.aux, gamma, exploring, epsilon, start, episodes,
                 steps_left, self.room, seed, self.rows, self.acts, self.rewards,
+                rows, counts, weights, float(p.explore), float(p.decay),
             )  # fmt: skip
 
         return self.train(batch)

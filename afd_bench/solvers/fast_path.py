@@ -1,9 +1,10 @@
 """When the tabular solvers take the compiled path, and which path a run took.
 
 Where a run's domain offers a kernel (``Domain.kernel()``, ``afd_bench.domains.kernel``) and
-the solver's ``kernel`` parameter is on (the default), ``mc``, ``q-learning`` and
-``sarsa-lambda`` train and evaluate in compiled code (``solvers.compiled_run``); otherwise
-through the Gymnasium ``Env``, the reference and the path of every domain without a kernel.
+the solver's ``kernel`` parameter is on (the default), ``mc`` (and ``mc-prior``),
+``q-learning`` and ``sarsa-lambda`` train and evaluate in compiled code
+(``solvers.compiled_run``); otherwise through the Gymnasium ``Env``, the reference and the
+path of every domain without a kernel.
 Every run's ``info["path"]`` says which ran: ``"compiled"`` or ``"gymnasium"``.
 """
 

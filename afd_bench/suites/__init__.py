@@ -1,4 +1,7 @@
-"""Suites: grids of runs written in TOML; the built-in ones (``paper.toml``) live here.
+"""Suites: grids of runs written in TOML; the built-in ones live here.
+
+``paper.toml`` (the paper's experiments) and ``sample_efficiency.toml`` (success against the
+number of demonstrations, registered as ``sample-efficiency``).
 
 A suite names experiments; an experiment is one domain with its demo sets, the methods to
 compare (each a selector x solver pair with a row label) and the seeds::
@@ -101,8 +104,10 @@ BUILTIN_SCALES = ("quick", "full")
 
 @hookimpl
 def afd_register_suites(registry):
+    # a file's underscores are a suite name's hyphens: sample_efficiency.toml is the suite
+    # "sample-efficiency", spelled like every other plugin name
     for path in sorted(HERE.glob("*.toml")):
-        registry.add(path, name=path.stem)
+        registry.add(path, name=path.stem.replace("_", "-"))
 
 
 @dataclass(frozen=True)
@@ -219,7 +224,9 @@ def _anchor_demo_paths(table: dict[str, Any], base: Path) -> None:
     elif not (isinstance(demos, list) and all(isinstance(d, str) for d in demos)):
         return  # a malformed value is reported where the grid is expanded
     anchored = [
-        str(base.resolve() / d) if looks_like_file(d) and not Path(d).is_absolute() else d
+        str(base.resolve() / d)
+        if looks_like_file(d) and not d.startswith("minari:") and not Path(d).is_absolute()
+        else d
         for d in demos
     ]
     table["demos"] = anchored if isinstance(table["demos"], list) else anchored[0]

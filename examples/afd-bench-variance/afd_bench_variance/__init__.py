@@ -1,10 +1,18 @@
 """afd-bench-variance: the ``variance`` selector, an action-blind control for afd_bench.
 
-Also ``spread`` (a plain scikit-learn selector) and ``gridwalk``, a small domain with a
-compiled kernel.
+Also ``spread`` (a plain scikit-learn selector), ``gridwalk``, a small domain with a
+compiled kernel, and ``skater`` and ``stumbler``, teachers for Gymnasium's FrozenLake.
 """
 
 from afd_bench_variance.gridwalk import GridWalk
+from afd_bench_variance.lake import LakeTeacher, lake_teachers
 from afd_bench_variance.plugin import SpreadSelector, VarianceSelector, normalised_entropy
 
-__all__ = ["GridWalk", "SpreadSelector", "VarianceSelector", "normalised_entropy"]
+__all__ = [
+    "GridWalk",
+    "LakeTeacher",
+    "SpreadSelector",
+    "VarianceSelector",
+    "lake_teachers",
+    "normalised_entropy",
+]

@@ -1,7 +1,8 @@
 """The ``variance`` selector: keep the features whose values vary in the demonstrations.
 
-(And ``spread``, a selector written to scikit-learn's plain ``fit(X, y)`` contract, and
-the ``gridwalk`` domain, which offers a compiled kernel: ``afd_bench_variance.gridwalk``.)
+(And ``spread``, a selector written to scikit-learn's plain ``fit(X, y)`` contract, the
+``gridwalk`` domain, which offers a compiled kernel: ``afd_bench_variance.gridwalk``, and
+two teachers for Gymnasium's FrozenLake: ``afd_bench_variance.lake``.)
 
 It never looks at the teacher's actions, which makes it a control for the real AfD
 selectors: if ``c45-greedy`` or ``cfs-voting`` beat ``variance``, the teacher's choices
@@ -32,6 +33,7 @@ from sklearn.feature_selection import SelectorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from afd_bench_variance.gridwalk import GridWalk
+from afd_bench_variance.lake import lake_teachers
 
 
 def normalised_entropy(X: np.ndarray) -> np.ndarray:
@@ -125,3 +127,8 @@ def afd_register_selectors(registry):
 @hookimpl
 def afd_register_domains(registry):
     registry.add(GridWalk)
+
+
+@hookimpl
+def afd_register_teachers(registry):
+    registry.add("gym:FrozenLake*", lake_teachers)
