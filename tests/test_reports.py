@@ -377,7 +377,10 @@ def test_comparison_table_contents():
     assert shown.loc["AfD c45-greedy + monte-carlo", "Episodes to converge (median)"] == "20 (3/3)"
     assert shown.loc["Teacher", "Episodes to converge (median)"] == "–"
     assert "Episodes to max (median)" in shown.columns
-    assert "per teacher 51.0–61.0 (best: bob)" in shown.loc["Teacher", "Notes"]
+    assert (
+        "per teacher on the training evaluation's games 51.0–61.0 (best: bob)"
+        in shown.loc["Teacher", "Notes"]
+    )
     assert "Paper" not in cmp.format_comparison(df, paper=False).columns
 
 

@@ -143,9 +143,12 @@ def format_comparison(df: pd.DataFrame, has_max: bool = False, paper: bool = Fal
         trained = r["kind"] in ("rl", "afd")
         notes = []
         if r["kind"] == "teacher" and math.isfinite(r["teacher_low"]):
+            # each teacher played alone on the training evaluation's few games, not the
+            # final evaluation's: a spread, not the row's figure
+            low, high = (format_score(r[k], metric) for k in ("teacher_low", "teacher_high"))
             notes.append(
-                f"per teacher {format_score(r['teacher_low'], metric)}–"
-                f"{format_score(r['teacher_high'], metric)} (best: {r['best_teacher']})"
+                f"per teacher on the training evaluation's games {low}–{high} "
+                f"(best: {r['best_teacher']})"
             )
         if math.isfinite(r["key_features_kept"]) and r["kind"] == "afd":
             notes.append(f"key features kept: {r['key_features_kept']:.0f}")

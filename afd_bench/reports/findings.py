@@ -29,9 +29,12 @@ def _versus(a: Analysis, afd: Row, base: Row) -> str:
     """``38.2 points above Direct LfD (40.3% [35, 45]; P(AfD > it) 1.00 [...], Welch ...)``."""
     o = ordering(afd.scores, base.scores)
     diff = o.mean_a - o.mean_b
-    side = "above" if diff >= 0 else "below"
     gap = format_points(diff, a.metric) if a.metric == "success_rate" else f"{abs(diff):.3g}"
-    head = f"{gap} {side} {base.method} ({format_interval(base.mean, a.metric)}"
+    if diff == 0:
+        head = f"equal to {base.method} ({format_interval(base.mean, a.metric)}"
+    else:
+        side = "above" if diff > 0 else "below"
+        head = f"{gap} {side} {base.method} ({format_interval(base.mean, a.metric)}"
     n = min(o.n_a, o.n_b)
     if not enough_seeds(n):
         return f"{head}), inconclusive with {n} seeds (fewer than {MIN_SEEDS})"
