@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import re
 
 import numpy as np
@@ -345,6 +346,18 @@ def test_sample_efficiency_figure_and_factor(tmp_path):
     assert "K = all (16)" in page  # all = 16 episodes per teacher, from the recorded counts
     never = render(efficiency_runs([0.2, 0.3, 0.4, 0.5, 0.6]), "md", registry=False)
     assert "direct LfD never reached that level within all of them (up to K = 16)." in never
+    # and the paper's reading: AfD matches direct LfD's best with 1/16 of the demonstrations
+    assert "Direct LfD's best was 60.4% " in never  # Markdown escapes the interval's brackets
+    assert "] with K = all (16); AfD Cfs+voting reached it with K = 1: 16× fewer" in never
+    assert (
+        "AfD Cfs+voting reached it with K = 1: 16× fewer demonstrations, and Direct LfD " in never
+    )
+    assert "never reached AfD Cfs+voting's best (80.4% " in never
+    # where direct LfD ends higher, the sentence says so both ways
+    assert (
+        "AfD Cfs+voting never reached it, and Direct LfD reached AfD Cfs+voting's best with "
+        "K = 8." in html.unescape(page)
+    )
 
 
 def test_one_demo_set_is_no_study():

@@ -232,4 +232,40 @@ def study_findings(s: Study) -> list[str]:
                 f"{head}; direct LfD never reached that level within all of them "
                 f"(up to K = {most:.0f})."
             )
+        out += [t for name, p in lfd.items() if (t := _against_best(s, m, pts, name, p))]
     return out
+
+
+def _best(pts: Sequence[tuple[float, str, Row]]) -> tuple[float, str, Row] | None:
+    """The point with the highest mean (the smallest K among ties)."""
+    scored = [(k, d, row) for k, d, row in pts if row.n]
+    return max(scored, key=lambda p: (p[2].mean.mean, -p[0])) if scored else None
+
+
+def _against_best(s: Study, m: str, pts: Sequence, name: str, lfd: Sequence) -> str:
+    """The paper's reading of the curves: K for AfD to match direct LfD's best, and back.
+
+    Returns one sentence: how many demonstrations ``m`` needed to reach ``name``'s best
+    level (the factor), and whether ``name`` ever reached ``m``'s best.
+    """
+    top, mine = _best(lfd), _best(pts)
+    if top is None or mine is None:
+        return ""
+    kb, db, rowb = top
+    text = f"{name}'s best was {format_interval(rowb.mean, s.metric)} with K = {_k_text(kb, db)}"
+    hit = _reach(pts, rowb.mean.mean)
+    if hit is None:
+        text += f"; {m} never reached it"
+    else:
+        ka, da = hit
+        fewer = f": {kb / ka:,.3g}× fewer demonstrations" if kb > ka else ""
+        text += f"; {m} reached it with K = {_k_text(ka, da)}{fewer}"
+    again = _reach(lfd, mine[2].mean.mean)
+    if again is None:
+        text += (
+            f", and {name} never reached {m}'s best "
+            f"({format_interval(mine[2].mean, s.metric)}) within all of them."
+        )
+    else:
+        text += f", and {name} reached {m}'s best with K = {_k_text(again[0], again[1])}."
+    return text
