@@ -22,8 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from afd_bench.demos import default_keep
-from afd_bench.demos.minari_io import PREFIX as MINARI_PREFIX
-from afd_bench.demos.minari_io import dataset_digest
+from afd_bench.demos.minari_io import dataset_digest, is_minari
 from afd_bench.plugins import plugin_entry, resolve, resolved_params
 from afd_bench.records import RunSpec
 from afd_bench.version import __version__
@@ -34,10 +33,7 @@ FILE_SUFFIXES = (".csv", ".parquet")
 def looks_like_file(demos: str) -> bool:
     """Whether a demo set names a file or dataset (``.csv``/``.parquet``, a path, ``minari:``)."""
     return (
-        demos.startswith(MINARI_PREFIX)
-        or demos.lower().endswith(FILE_SUFFIXES)
-        or "/" in demos
-        or os.sep in demos
+        is_minari(demos) or demos.lower().endswith(FILE_SUFFIXES) or "/" in demos or os.sep in demos
     )
 
 
@@ -105,7 +101,7 @@ class Identities:
             "keep": spec.keep or default_keep(domain_cls),
             "drop_idle": True if spec.drop_idle is None else spec.drop_idle,
         }
-        if spec.demos.startswith(MINARI_PREFIX):
+        if is_minari(spec.demos):
             demos["sha256"] = dataset_digest(spec.demos)
         elif looks_like_file(spec.demos):
             demos["sha256"] = file_digest(spec.demos)

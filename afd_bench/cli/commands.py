@@ -8,15 +8,19 @@ import os
 import sys
 import time
 import tomllib
-import warnings
 from pathlib import Path
 from typing import Any
 
 from afd_bench.cli.arguments import FORMATS
 from afd_bench.cli.demos_io import DEMOS_IO
 from afd_bench.cli.play_command import cmd_play
+from afd_bench.cli.prepare import (
+    check_demos_output,
+    check_output_file,
+)
+from afd_bench.cli.prepare import load_plugins_reporting as _plugins
 from afd_bench.errors import AfdBenchError, InputError, PluginError, did_you_mean
-from afd_bench.plugins import KINDS, PluginLoadWarning, build, load_plugins
+from afd_bench.plugins import KINDS, build
 from afd_bench.progress import ProgressPrinter, score_text
 from afd_bench.store import Store
 
@@ -28,17 +32,6 @@ def _default_jobs() -> int:
     except (AttributeError, OSError):
         cores = os.cpu_count() or 1
     return max(1, min(8, cores))
-
-
-def _plugins(show_problems: bool = True) -> Any:
-    """Build a fresh plugin set; report loading problems as one warning line each."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PluginLoadWarning)
-        plugins = load_plugins(refresh=True)
-    if show_problems:
-        for problem in plugins.problems:
-            print(f"afd-bench: warning: {problem}", file=sys.stderr)
-    return plugins
 
 
 # -- list -------------------------------------------------------------------------------------
@@ -75,9 +68,7 @@ def cmd_demos(args: argparse.Namespace) -> int:
 
     _plugins()
     out = Path(args.output)
-    if out.suffix.lower() not in (".csv", ".parquet"):
-        raise InputError(f"{out}: unknown file type; use .csv or .parquet")
-    _check_output_file(out)
+    check_demos_output(out)
     params = _parse_params(args.param)
     try:
         env = build("domain", args.domain, params)
@@ -117,21 +108,6 @@ def cmd_demos(args: argparse.Namespace) -> int:
         f"teacher{'s' if len(keep) != 1 else ''} ({shown})"
     )
     return 0
-
-
-def _check_output_file(path: Path) -> None:
-    """Refuse, before any work, an output file that cannot be written: one clear line."""
-    folder = path.parent
-    if path.is_dir():
-        raise InputError(f"{path} is a directory; give a file name to write")
-    if not folder.exists():
-        raise InputError(f"cannot write {path}: the folder {folder} does not exist")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {path}: {folder} is not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputError(f"cannot write {path}: no permission to write into {folder}")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise InputError(f"cannot write {path}: the file is read-only")
 
 
 # -- select -----------------------------------------------------------------------------------
@@ -306,7 +282,7 @@ def cmd_report(args: argparse.Namespace) -> int:
                 f"cannot tell the format of {args.output!r}; give --format ({', '.join(FORMATS)})"
             )
     if args.output:
-        _check_output_file(Path(args.output))
+        check_output_file(Path(args.output))
     with Store(folder, create=False) as store:
         results = store.results()
         meta = store.meta()
@@ -317,7 +293,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     registry = not suite.domains
     if fmt == "html":
         path = Path(args.output) if args.output else folder / "report.html"
-        _check_output_file(path)
+        check_output_file(path)
         reports.write_html(results, path, title=title, suite=suite, registry=registry)
         print(f"wrote {path} ({len(results)} runs)")
         return 0

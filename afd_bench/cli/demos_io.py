@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import warnings
 from pathlib import Path
 from typing import Any
 
+from afd_bench.cli.prepare import check_demos_output, load_plugins_reporting
 from afd_bench.demos import Demonstrations, read_demos
 from afd_bench.demos.minari_io import (
     PREFIX,
@@ -17,32 +16,8 @@ from afd_bench.demos.minari_io import (
     read_minari,
     write_minari,
 )
-from afd_bench.errors import AfdBenchError, InputError, PluginLoadWarning
-from afd_bench.plugins import build, load_plugins
-
-
-def load_plugins_reporting() -> None:
-    """A fresh plugin set; each loading problem is one warning line on stderr."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PluginLoadWarning)
-        plugins = load_plugins(refresh=True)
-    for problem in plugins.problems:
-        print(f"afd-bench: warning: {problem}", file=sys.stderr)
-
-
-def check_demos_output(path: Path) -> None:
-    """Refuse, before any work, a demonstrations file that cannot be written: one clear line."""
-    if path.suffix.lower() not in (".csv", ".parquet"):
-        raise InputError(f"{path}: unknown file type; use .csv or .parquet")
-    folder = path.parent
-    if path.is_dir():
-        raise InputError(f"{path} is a directory; give a file name to write")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {path}: the folder {folder} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputError(f"cannot write {path}: no permission to write into {folder}")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise InputError(f"cannot write {path}: the file is read-only")
+from afd_bench.errors import AfdBenchError
+from afd_bench.plugins import build
 
 
 def _domain_for(demos: Demonstrations, asked: str | None, source: str) -> Any:

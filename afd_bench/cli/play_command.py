@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from afd_bench.cli.demos_io import check_demos_output, load_plugins_reporting
+from afd_bench.cli.prepare import check_demos_output, load_plugins_reporting
 from afd_bench.errors import InputError
 
 if TYPE_CHECKING:

@@ -47,6 +47,23 @@ def focus_name(a: Analysis, row: Row) -> str:
     return f"{row.method} (best of {k} AfD methods)" if k > 1 else row.method
 
 
+def _tested(
+    a: Analysis, claim: str, ours: str, o: Ordering, paper: str, evidence: str = ""
+) -> Claim:
+    """A claim of section ``a`` from its ordering test (verdict, reason and evidence)."""
+    return Claim(
+        claim,
+        a.section.title,
+        a.section.anchor,
+        ours,
+        evidence or format_test(o),
+        paper,
+        o.verdict,
+        o.reason,
+        o,
+    )
+
+
 def episodes_of(row: Row, to_max: bool) -> tuple[np.ndarray, np.ndarray]:
     """Episodes each finished seed took to converge (or reach the max), and which got there.
 
@@ -79,17 +96,7 @@ def _score_claim(a: Analysis, name: str, afd: Row, base: Row, paper: str) -> Cla
         f"{focus_name(a, afd)} {format_interval(afd.mean, a.metric)} vs "
         f"{base.method} {format_interval(base.mean, a.metric)}"
     )
-    return Claim(
-        name,
-        a.section.title,
-        a.section.anchor,
-        ours,
-        format_test(o),
-        paper,
-        o.verdict,
-        o.reason,
-        o,
-    )
+    return _tested(a, name, ours, o, paper)
 
 
 def _episodes_claim(a: Analysis, afd: Row, rl: Row) -> Claim:
@@ -111,17 +118,7 @@ def _episodes_claim(a: Analysis, afd: Row, rl: Row) -> Claim:
     if fa is not None and fb is not None and fa.episodes and fb.episodes:
         paper = f"{fa.episodes:,} vs {fb.episodes:,} episodes ({fa.source})"
     evidence = format_test(o).replace("P(A > B)", "P(AfD fewer)") + " (test on log episodes)"
-    return Claim(
-        "AfD needs fewer episodes than RL alone",
-        a.section.title,
-        a.section.anchor,
-        ours,
-        evidence,
-        paper,
-        o.verdict,
-        o.reason,
-        o,
-    )
+    return _tested(a, "AfD needs fewer episodes than RL alone", ours, o, paper, evidence)
 
 
 def _median_text(values: np.ndarray, reached: np.ndarray) -> str:
@@ -164,17 +161,7 @@ def _markov_claim(a: Analysis) -> Claim | None:
         f"Q-learning {MARKOV_CLAIMS['q-learning']}; Monte Carlo {MARKOV_CLAIMS['monte-carlo']} "
         "(Fig. 1)"
     )
-    return Claim(
-        "Monte Carlo above Q-learning in the collapsed space",
-        a.section.title,
-        a.section.anchor,
-        ours,
-        format_test(o),
-        paper,
-        o.verdict,
-        o.reason,
-        o,
-    )
+    return _tested(a, "Monte Carlo above Q-learning in the collapsed space", ours, o, paper)
 
 
 def section_claims(a: Analysis) -> list[Claim]:

@@ -1,4 +1,4 @@
-"""Numbers for display: success rates in %, returns with sensible digits, intervals."""
+"""Numbers for display: success rates in %, returns with sensible digits."""
 
 from __future__ import annotations
 
@@ -22,16 +22,3 @@ def format_value(v: Any, metric: str = "return") -> str:
 def decimals(f: float) -> int:
     """Digits after the point for a return of this size (0 from 100 up, 1 from 10, else 2)."""
     return 0 if abs(f) >= 100 else 1 if abs(f) >= 10 else 2
-
-
-def interval(mean: float, low: float, high: float, n: int, metric: str) -> str:
-    """``mean ± half-width`` (the half-width with the mean's precision; % points for rates)."""
-    if n == 0 or not math.isfinite(mean):
-        return "–"
-    text = format_value(mean, metric)
-    if not (math.isfinite(low) and math.isfinite(high)):
-        return f"{text} (1 seed)"
-    half = (high - low) / 2.0
-    if metric == "success_rate":
-        return f"{text} ± {100.0 * half:.1f}"
-    return f"{text} ± {half:.{decimals(mean)}f}"

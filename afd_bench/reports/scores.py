@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from afd_bench.reports.formatting import decimals, format_value
 from afd_bench.reports.records import row_kind
 from afd_bench.reports.rl_stats import (
     MIN_SEEDS,
@@ -193,15 +194,7 @@ def run_wilson(result: Any) -> Interval | None:
 
 def format_score(v: float, metric: str) -> str:
     """A score: ``96.0%`` for a success rate, a return with its sensible digits."""
-    if not math.isfinite(v):
-        return "–"
-    if metric == "success_rate":
-        return f"{100 * v:.1f}%"
-    return f"{v:.{_decimals(v)}f}"
-
-
-def _decimals(f: float) -> int:
-    return 0 if abs(f) >= 100 else 1 if abs(f) >= 10 else 2
+    return format_value(v, metric)
 
 
 def _bound(v: float, metric: str, digits: int) -> str:
@@ -218,7 +211,7 @@ def format_interval(iv: Interval, metric: str, n: int | None = None) -> str:
         return f"{text} (inconclusive: {n} seed{'' if n == 1 else 's'})"
     if not (math.isfinite(iv.low) and math.isfinite(iv.high)):
         return text
-    digits = _decimals(iv.mean)
+    digits = decimals(iv.mean)
     return f"{text} [{_bound(iv.low, metric, digits)}, {_bound(iv.high, metric, digits)}]"
 
 
@@ -235,4 +228,4 @@ def format_points(diff: float, metric: str) -> str:
     """A difference of scores: ``38.2 points`` of success rate, or a return difference."""
     if metric == "success_rate":
         return f"{100 * abs(diff):.1f} points"
-    return f"{abs(diff):.{_decimals(diff)}f}"
+    return f"{abs(diff):.{decimals(diff)}f}"

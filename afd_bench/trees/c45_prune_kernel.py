@@ -94,6 +94,29 @@ def _by_branch(codes, y, pool, lo, hi, feature, k, C, out_order):
 
 
 @numba.njit(cache=True)
+def _split_frame(codes, y, pool, top, lo, hi, tree, node, nidx, C, f, fr, fsizes, frows):
+    """Sort frame ``f``'s cases ``pool[lo:hi]`` by ``node``'s branch into ``pool[top:]``.
+
+    The frame keeps where they start (``F_ORD``) and each branch's size and class counts;
+    ``pool`` grows when full.  Returns the pool and its new top.
+    """
+    k = tree[node, T_NKIDS]
+    if top + nidx > pool.shape[0]:
+        bigger = np.empty(2 * pool.shape[0] + nidx, dtype=np.int64)
+        bigger[:top] = pool[:top]
+        pool = bigger
+    rows, sizes = _by_branch(
+        codes, y, pool, lo, hi, tree[node, T_FEAT], k, C, pool[top : top + nidx]
+    )
+    fr[f, F_ORD] = top
+    for t in range(k):
+        fsizes[f, t] = sizes[t]
+        for c in range(C):
+            frows[f, t, c] = rows[t, c]
+    return pool, top + nidx
+
+
+@numba.njit(cache=True)
 def prune(tree, dist, errors, codes, y, C, cf, z, variant, coeff, raising):
     """``Pruner.prune(root, all cases)`` on the grown arrays, in place."""
     n = codes.shape[0]
@@ -137,20 +160,9 @@ def prune(tree, dist, errors, codes, y, C, cf, z, variant, coeff, raising):
                     errors[node] = leaf
                     rv, returned, nf = leaf, True, nf - 1
                     continue
-                k = tree[node, T_NKIDS]
-                if top + nidx > pool.shape[0]:
-                    bigger = np.empty(2 * pool.shape[0] + nidx, dtype=np.int64)
-                    bigger[:top] = pool[:top]
-                    pool = bigger
-                rows, sizes = _by_branch(
-                    codes, y, pool, lo, hi, tree[node, T_FEAT], k, C, pool[top : top + nidx]
+                pool, top = _split_frame(
+                    codes, y, pool, top, lo, hi, tree, node, nidx, C, f, fr, fsizes, frows
                 )
-                fr[f, F_ORD] = top
-                top += nidx
-                for t in range(k):
-                    fsizes[f, t] = sizes[t]
-                    for c in range(C):
-                        frows[f, t, c] = rows[t, c]
                 fg[f, G_TREE] = 0.0
                 fr[f, F_LARGE], fr[f, F_MOST], fr[f, F_BEGIN], fr[f, F_V] = 0, -1, 0, 0
                 fr[f, F_PHASE] = 1
@@ -261,20 +273,9 @@ def prune(tree, dist, errors, codes, y, C, cf, z, variant, coeff, raising):
                 rv = _leaf_plus(tree, dist, node, extra, C, cf, z, variant, coeff)
                 returned, nf = True, nf - 1
                 continue
-            k = tree[node, T_NKIDS]
-            if top + nidx > pool.shape[0]:
-                bigger = np.empty(2 * pool.shape[0] + nidx, dtype=np.int64)
-                bigger[:top] = pool[:top]
-                pool = bigger
-            rows, sizes = _by_branch(
-                codes, y, pool, lo, hi, tree[node, T_FEAT], k, C, pool[top : top + nidx]
+            pool, top = _split_frame(
+                codes, y, pool, top, lo, hi, tree, node, nidx, C, f, fr, fsizes, frows
             )
-            fr[f, F_ORD] = top
-            top += nidx
-            for t in range(k):
-                fsizes[f, t] = sizes[t]
-                for c in range(C):
-                    frows[f, t, c] = rows[t, c]
             fg[f, G_TREE] = 0.0
             fr[f, F_BEGIN], fr[f, F_V], fr[f, F_PHASE] = 0, 0, 1
             returned = False
