@@ -24,10 +24,12 @@ SKIP = {"__pycache__", "build", "dist", "afd-results", "node_modules", "venv", "
 
 
 def _visible(path: Path) -> bool:
+    # a virtual environment made inside the checkout (``python -m venv venv``) is not ours
     return (
         not path.name.startswith(".")
         and path.name not in SKIP
         and not path.name.endswith(".egg-info")
+        and not (path / "pyvenv.cfg").is_file()
     )
 
 
