@@ -29,6 +29,7 @@ they give, and a fixed thread count keeps the rounding, hence the result, the sa
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass, field
 
@@ -38,7 +39,7 @@ from scipy.linalg import cho_factor, cho_solve
 from sklearn import config_context
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.linear_model import _cd_fast, enet_path
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 #: loosest relative duality-gap tolerance and the sweep cap of each coordinate-descent lasso;
 #: a fit to ``tol`` solves its lasso steps to ``min(CD_TOL, 1e-3 * tol**2)``, since an inexact
@@ -300,8 +301,14 @@ def fit_l1_multinomial(
     )
     if W.shape != (d, K) or b.shape != (K,):
         raise ValueError(f"coef_init must have shape {(d, K)} and intercept_init {(K,)}")
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _blas().limit(limits=1, user_api="blas"):
         return _fit(data, 1.0 / C, W, b, tol, max_iter, max_rounds, grow)
+
+
+@functools.cache
+def _blas() -> ThreadpoolController:
+    """The process's thread pools, found once (looking them up costs milliseconds a fit)."""
+    return ThreadpoolController()
 
 
 def _fit(data, lam, W, b, tol, max_iter, max_rounds, grow) -> Solution:
