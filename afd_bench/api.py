@@ -22,6 +22,7 @@ from typing import Any
 
 from afd_bench.compare import CompareSummary, compare, suite_meta
 from afd_bench.dask_client import check_workers, connect
+from afd_bench.errors import SpecError
 from afd_bench.grid import expand, settings_from_assignments
 from afd_bench.lock import FolderLock
 from afd_bench.reports import write_html
@@ -104,22 +105,28 @@ def run_grid(
     """
     loaded = load_suite(suite)
     overrides: dict[str, Any] = settings_from_assignments(settings or ())
-    overrides.update(
-        {
-            k: v
-            for k, v in {
-                "domain": domain,
-                "demos": _names(demos),
-                "selectors": _names(selectors),
-                "solvers": _names(solvers),
-                "seeds": list(seeds) if isinstance(seeds, Sequence) else seeds,
-                "timeout": timeout,
-                "keep": keep,
-                "drop_idle": drop_idle,
-            }.items()
-            if v is not None
-        }
-    )
+    given = {
+        k: v
+        for k, v in {
+            "domain": domain,
+            "demos": _names(demos),
+            "selectors": _names(selectors),
+            "solvers": _names(solvers),
+            "seeds": list(seeds) if isinstance(seeds, Sequence) else seeds,
+            "timeout": timeout,
+            "keep": keep,
+            "drop_idle": drop_idle,
+        }.items()
+        if v is not None
+    }
+    both = sorted(set(given) & set(overrides))
+    if both:
+        key = both[0]
+        raise SpecError(
+            f"{key} is given twice, by --{key.replace('_', '-')} (the {key}= argument) and by "
+            f"--set {key}=... (settings); give it once"
+        )
+    overrides.update(given)
     specs = expand(loaded, scale, overrides)
     title = f"afd-bench: {loaded.name} suite ({scale})" + (f", {domain}" if domain else "")
     out = Path(output)

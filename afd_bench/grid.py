@@ -72,7 +72,14 @@ def settings_from_assignments(items: Mapping[str, Any] | Iterable[str]) -> dict[
             key, sep, text = str(item).partition("=")
             if not sep or not key.strip():
                 raise SpecError(f"--set {item!r}: expected KEY=VALUE, e.g. budget.episodes=500")
-            pairs.append((key.strip(), _toml_value(text.strip())))
+            value = _toml_value(text.strip())
+            if isinstance(value, str) and value[:1] in "{[" and value:
+                raise SpecError(
+                    f"--set {item!r}: the value is not TOML; write a table as "
+                    "{key = value, ...} and a list as [1, 2], or set one key: "
+                    "budget.episodes=500"
+                )
+            pairs.append((key.strip(), value))
     out: dict[str, Any] = {}
     plain = [k for k in SETTINGS if k not in TABLES]
     allowed = [*plain, *(f"{t}.KEY" for t in _SET_TABLES)]
@@ -246,7 +253,10 @@ def expand(
             layers.append(overrides)
             settings = _merge(layers, ("selector_params", "solver_params", *SETTINGS))
             mwhere = f"{where} method {method['label']!r}"
-            keep, drop_idle = _filters(settings, mwhere)
+            try:
+                keep, drop_idle, checked, demo_sets = _checked(settings, mwhere)
+            except SpecError as err:
+                raise _blame(overrides, err) from None
             selector_params = {
                 **settings.get("selector_params", {}),
                 **sel_over.for_plugin(method["selector"]),
@@ -255,8 +265,6 @@ def expand(
                 **settings.get("solver_params", {}),
                 **sol_over.for_plugin(method["solver"]),
             }
-            checked = check_settings(settings, mwhere)
-            demo_sets = _demo_sets(settings.get("demos", "all"), mwhere)
             check_grid_size(len(specs) + len(demo_sets) * len(checked["seeds"]))
             for demos in demo_sets:
                 for seed in checked["seeds"]:
@@ -286,6 +294,30 @@ def expand(
     sol_over.check_all_used()
     check_specs(specs)
     return list({s.run_id: s for s in specs}.values())
+
+
+def _checked(settings: Mapping[str, Any], where: str) -> tuple[Any, Any, dict, list[str]]:
+    """A method's merged settings checked: its filters, run settings and demo sets."""
+    keep, drop_idle = _filters(settings, where)
+    checked = check_settings(settings, where)
+    return keep, drop_idle, checked, _demo_sets(settings.get("demos", "all"), where)
+
+
+#: where a bad value of the last layer is reported (the command line, or ``expand``'s caller)
+OVERRIDES_WHERE = "overrides (--seeds, --demos, --timeout, --set, ...)"
+
+
+def _blame(overrides: Mapping[str, Any], err: SpecError) -> SpecError:
+    """``err``, or the error the overrides give alone when the bad value is theirs.
+
+    A method's settings are checked once merged; a bad value given on the command line must
+    be reported there, not at the suite's method that happened to be checked first.
+    """
+    try:
+        _checked(_merge([overrides], SETTINGS), OVERRIDES_WHERE)
+    except SpecError as own:
+        return own
+    return err
 
 
 def _with_file_domain(overrides: dict[str, Any]) -> dict[str, Any]:

@@ -187,9 +187,12 @@ SETS = [
     "selector.nope=1",
     "solver.nope=1",
     "domain.length=7",
+    'budget.episodes={"n": 5}',
+    'demos=["best", 3',
 ]
 for item in SETS:
     CASES[f"set-{item}"] = suite_case(suite_text(), "--set", item)
+CASES["set-seeds-twice"] = suite_case(suite_text(), "--seeds", "2", "--set", "seeds=3")
 
 CLI_VALUES = [
     ("--seeds", "0"),
@@ -507,7 +510,7 @@ def toy_once():
 
 
 def test_corpus_is_large_enough():
-    assert len(CASES) >= 152
+    assert len(CASES) >= 155
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -544,6 +547,11 @@ def test_bad_input_stops_before_any_run(name, toy_once, tmp_path, monkeypatch, c
         ),
         ("suite-grid-too-big", ["more than 100,000 runs"]),
         ("set-timeout=inf", ["timeout must be a positive, finite number", "inf"]),
+        # a bad value given on the command line is reported there, not at a suite's method
+        ("set-timeout=inf", ["error: overrides (--seeds, --demos, --timeout, --set, ...):"]),
+        ("set-keep=some", ["error: overrides (", "keep must be one of successful, all"]),
+        ('set-budget.episodes={"n": 5}', ["the value is not TOML", "{key = value, ...}"]),
+        ("set-seeds-twice", ["seeds is given twice, by --seeds", "--set seeds=..."]),
         ("cli-compare--seeds=100000000", ["at most 100,000 seeds"]),
         ("out-demos-directory", ["d.csv is a directory"]),
         ("out-report-missing-folder", ["the folder missing does not exist"]),
