@@ -21,7 +21,7 @@ from afd_bench.reports import tables as tb
 from afd_bench.reports.analysis import analyse
 from afd_bench.reports.charts import Frame, Panel, Ref, Series, line_figure
 from afd_bench.reports.html import MARKOV_EXPLANATION, render_html
-from afd_bench.reports.layout import SuiteInfo, sections
+from afd_bench.reports.layout import SuiteInfo, demo_names, sections
 from afd_bench.reports.paper import markov_claim, normalize_name, paper_figure
 from afd_bench.reports.plots import cell_grid, parse_cell, render_svg
 
@@ -404,6 +404,27 @@ def test_success_rate_shown_in_percent_and_none_demos_join_every_set():
     assert row[col] == "91.0% (inconclusive: 2 seeds)"
     assert row["Paper"] == "97.0% (Table 2)"
     assert "Episodes to max (median)" not in allset.columns
+
+
+def test_a_demonstrations_file_is_named_by_its_name_not_its_folders():
+    where = "/home/someone/projects/logs/"
+    runs = [
+        result("pong", "all", "direct-lfd", s, demos=f"{where}pong-demos.csv", final=30.0 + s)
+        for s in range(2)
+    ] + [result("pong", "all", "direct-lfd", 0, demos="all", final=35.0)]
+    page = render(runs, "html")
+    assert "pong — demos: pong-demos.csv" in page and "demo set pong-demos.csv" in page
+    assert where not in page
+    assert f"{where}pong-demos.csv" in render(runs, "csv")  # the export keeps the path
+    # two files of one name keep their paths, so that the sections stay apart
+    names = demo_names(["/a/d.csv", "/b/d.csv", "/c/e.parquet", "minari:x/y-v0", "best"])
+    assert names == {
+        "/a/d.csv": "/a/d.csv",
+        "/b/d.csv": "/b/d.csv",
+        "/c/e.parquet": "e.parquet",
+        "minari:x/y-v0": "minari:x/y-v0",
+        "best": "best",
+    }
 
 
 def test_feature_frequency():

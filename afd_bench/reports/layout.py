@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from afd_bench.demos.minari_io import is_minari
+from afd_bench.provenance import looks_like_file
 from afd_bench.reports.records import run_label
 
 __all__ = ["SuiteInfo", "Section", "suite_info", "sections", "demo_order"]
@@ -143,6 +145,21 @@ class Section:
     domain: str
     demos: str
     runs: list[Any]
+    #: how the page names the demo set: a file by its name (see ``demo_names``)
+    demos_label: str = ""
+
+
+def demo_names(demo_sets: Iterable[str]) -> dict[str, str]:
+    """How the page names each demo set: a file by its name alone, unless two share it.
+
+    A run keeps the path it was given (often absolute: a suite's files are resolved from its
+    folder); the page a reviewer reads needs only the name, not the folders of the machine
+    the runs were made on.  The runs' exports keep the full path.
+    """
+    sets = list(dict.fromkeys(demo_sets))
+    files = {d: Path(d).name for d in sets if looks_like_file(d) and not is_minari(d)}
+    clash = Counter(files.values())
+    return {d: files[d] if d in files and clash[files[d]] == 1 else d for d in sets}
 
 
 _FIRST = re.compile(r"^first:(\d+)$")
@@ -202,13 +219,14 @@ def sections(results: Iterable[Any], info: SuiteInfo | None = None) -> list[Sect
         ),
     )
     demo_sets = Counter((k[0], k[1], k[2]) for k in keys)
+    names = demo_names(k[3] for k in keys)
     out = []
     for i, k in enumerate(keys):
         exp, domain, _, demos = k
         title = info.title(exp) or exp or domain
         if not exp or demo_sets[k[:3]] > 1:
-            title = f"{title} — demos: {demos}"
-        out.append(Section(f"section-{i}", exp, title, domain, demos, by[k]))
+            title = f"{title} — demos: {names[demos]}"
+        out.append(Section(f"section-{i}", exp, title, domain, demos, by[k], names[demos]))
     return out
 
 

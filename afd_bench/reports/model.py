@@ -147,7 +147,11 @@ def _line(a: Analysis) -> str:
     s = a.section
     runs = s.runs
     ok = [r for r in runs if r.status == "ok"]
-    parts = [f"{len(ok)} of {len(runs)} runs ok", f"domain {s.domain}", f"demo set {s.demos}"]
+    parts = [
+        f"{len(ok)} of {len(runs)} runs ok",
+        f"domain {s.domain}",
+        f"demo set {s.demos_label or s.demos}",
+    ]
     if s.experiment:
         parts.insert(0, f"experiment {s.experiment}")
     samples = [r.metrics.get("n_demo_samples") for r in ok if r.metrics.get("n_demo_samples")]
