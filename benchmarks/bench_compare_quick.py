@@ -8,13 +8,15 @@ Runs the command-line job in a fresh output folder (so nothing is resumed), as a
 would, and prints the wall time, the ratio to the budget (the issue's goal: under 3 minutes
 for Pong on 2 cores, under 5 for Frogger) and the runs' status counts from the store.
 ``--domain all`` times the whole suite (``python -m benchmarks`` uses it for the paper suite
-at both scales); ``--json PATH`` writes the figures.
+at both scales); ``--cold`` gives the job an empty numba cache, so that the compilation a
+clean install's first run pays is timed too; ``--json PATH`` writes the figures.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -28,6 +30,7 @@ def main() -> int:
     ap.add_argument("--budget", type=float, default=180.0, help="seconds allowed")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--scale", default="quick")
+    ap.add_argument("--cold", action="store_true", help="an empty numba cache (a clean install)")
     ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
     where = "" if args.domain == "all" else f"--domain {args.domain} "
@@ -46,8 +49,11 @@ def main() -> int:
             "-o",
             str(out),
         ]
+        env = dict(os.environ)
+        if args.cold:
+            env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba-cache")
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
         wall = time.perf_counter() - t0
         report = subprocess.run(
             [sys.executable, "-m", "afd_bench", "report", str(out), "--format", "json"],
@@ -59,7 +65,9 @@ def main() -> int:
     status: dict[str, int] = {}
     for r in runs:
         status[r["status"]] = status.get(r["status"], 0) + 1
+    cache = "empty numba cache" if args.cold else "numba cache as found"
     print(f"command      : afd-bench compare {where}--scale {args.scale} --jobs {args.jobs}")
+    print(f"compiled code: {cache}")
     print(f"exit code    : {proc.returncode}")
     print(f"runs         : {status}")
     print(f"wall seconds : {wall:.1f}")
@@ -75,6 +83,7 @@ def main() -> int:
             "domain": args.domain,
             "scale": args.scale,
             "jobs": args.jobs,
+            "cold": args.cold,
             "exit_code": proc.returncode,
             "error": lines[-1] if proc.returncode != 0 and lines else None,
             "runs": status,

@@ -62,13 +62,15 @@ class Measurement:
         return out
 
 
-def _suite(scale: str) -> Measurement:
+def _suite(scale: str, cold: bool = False) -> Measurement:
     return Measurement(
-        f"suite-{scale}",
+        f"suite-{scale}" + ("-cold" if cold else ""),
         "bench_compare_quick.py",
-        f"wall time of the paper suite at {scale} scale",
+        f"wall time of the paper suite at {scale} scale"
+        + (", compiling from an empty numba cache" if cold else ""),
         suite_rows,
-        args=("--domain", "all", "--scale", scale, "--budget", f"{SUITE_GOALS[scale]:g}"),
+        args=("--domain", "all", "--scale", scale, "--budget", f"{SUITE_GOALS[scale]:g}")
+        + (("--cold",) if cold else ()),
         quick=(),
         suite=True,
     )
@@ -134,6 +136,7 @@ MEASUREMENTS: dict[str, Measurement] = {
             mc_prior_rows,
         ),
         _suite("quick"),
+        _suite("quick", cold=True),
         _suite("full"),
     )
 }

@@ -328,11 +328,13 @@ def suite_rows(d: dict) -> list[Row]:
         raise MeasurementFailed(d.get("error") or f"compare exited {d['exit_code']}")
     wall, budget, scale = d["wall_seconds"], d["budget_seconds"], d["scale"]
     bad = sum(n for status, n in runs.items() if status != "ok")
+    cold = bool(d.get("cold"))
     return [
         Row(
-            f"suite-{scale}",
+            f"suite-{scale}" + ("-cold" if cold else ""),
             f"paper suite at {scale} scale: afd-bench compare --scale {scale} --jobs {d['jobs']} "
-            f"({sum(runs.values())} runs)",
+            f"({sum(runs.values())} runs"
+            + (", empty numba cache: a clean install's first run)" if cold else ")"),
             seconds(wall),
             "—",
             f"{times(wall / budget)} goal",

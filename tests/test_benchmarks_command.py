@@ -76,6 +76,8 @@ def test_goals_met_and_not_met():
     suite = _rows(table, "suite-quick")[0]
     assert suite.result.startswith("not met") and suite.ratio == "1.2× goal"
     assert table.exit_status == 0  # unmet goals are reported, not failures
+    cold = _rows(build_table({"suite-quick-cold": dict(SUITE, cold=True)}), "suite-quick-cold")
+    assert "empty numba cache: a clean install's first run" in cold[0].what
 
 
 def test_missing_peer_is_a_cell_not_a_crash():
@@ -141,6 +143,8 @@ def test_quick_leaves_the_suites_out_unless_asked():
     names = [m.name for m in choose(None, quick=True, full_suite=False)[0]]
     assert "suite-quick" not in names and "suite-full" not in names and "kernels" in names
     assert "suite-quick" in [m.name for m in choose(None, quick=False, full_suite=False)[0]]
+    cold = MEASUREMENTS["suite-quick-cold"]
+    assert cold.suite and "--cold" in cold.arguments("", quick=False, skip_peers=False)
     assert [m.name for m in choose("suite-quick,bench_cfs", True, False)[0]] == [
         "cfs",
         "suite-quick",
