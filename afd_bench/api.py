@@ -122,8 +122,9 @@ def run_grid(
     both = sorted(set(given) & set(overrides))
     if both:
         key = both[0]
+        option = {"drop_idle": "--keep-idle"}.get(key, f"--{key.replace('_', '-')}")
         raise SpecError(
-            f"{key} is given twice, by --{key.replace('_', '-')} (the {key}= argument) and by "
+            f"{key} is given twice, by {option} (the {key}= argument) and by "
             f"--set {key}=... (settings); give it once"
         )
     overrides.update(given)
