@@ -39,6 +39,9 @@ shows them); events and keys may be added, so ignore the ones you do not know:
   run at once (0 when a Dask scheduler does not say);
 - ``{"event": "run_done", "result", "done", "todo", "skipped", "total"}``: a run finished
   and was stored; every ``run_done`` follows the run's ``run_start``;
+- ``{"event": "compiling"}``: numba started compiling kernels (the first runs after a fresh
+  install; ``afd_bench.compile_notice``), at most once per worker (in-process and local
+  workers);
 - ``{"event": "interrupted", "saved", "total", "in_flight"}``: Ctrl-C, just before
   ``CompareInterrupted`` (whose message names the runs that were in flight) is raised.
 """

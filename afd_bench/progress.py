@@ -7,6 +7,7 @@
 - on a terminal, a live line below them (drawn with rich): runs done of the grid, the runs in
   flight (how many, the first one's name, and its episode when it runs in this process),
   the time elapsed and an estimate of the time left;
+- once, when numba starts compiling kernels (a fresh install's first runs), a line saying so;
 - elsewhere (a pipe, a log file, CI), plain lines only, without escape codes; when nothing
   was printed for ``still_every`` seconds (default 60) a ``still running: ...`` line names
   the runs in flight, so a long grid never goes silent.
@@ -29,6 +30,7 @@ from rich.live import Live
 from rich.text import Text
 
 from afd_bench.compare import describe
+from afd_bench.compile_notice import NOTICE
 
 __all__ = ["ProgressPrinter"]
 
@@ -65,6 +67,7 @@ class ProgressPrinter:
         self.durations: list[float] = []
         self._live: Any = None
         self._drawn = self.began  # when the live line was last drawn on an event
+        self.compiling_said = False  # the compile notice is printed once
 
     # -- events -------------------------------------------------------------------------------
     def __call__(self, event: dict[str, Any]) -> None:
@@ -98,6 +101,10 @@ class ProgressPrinter:
             }
             if first or self.clock() - self._drawn >= 0.25:  # else the 2 Hz refresh shows it
                 self._refresh()
+        elif kind == "compiling":
+            if not self.compiling_said:
+                self.compiling_said = True
+                self._line(NOTICE)
         elif kind == "run_done":
             self._run_done(event)
         elif kind == "interrupted":

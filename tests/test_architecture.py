@@ -20,7 +20,10 @@ DOC = ROOT / "docs" / "architecture.md"
 
 #: bottom first; a unit is a top-level module or subpackage of afd_bench
 LAYERS = [
-    ("foundation", {"version", "errors", "validation", "seeding", "records", "hookspecs"}),
+    (
+        "foundation",
+        {"version", "errors", "validation", "seeding", "records", "hookspecs", "compile_notice"},
+    ),
     ("plugin machinery", {"registry", "plugins"}),
     ("environments, data and learners", {"domains", "demos", "trees", "abstraction"}),
     ("plugin kinds", {"selectors", "solvers", "evaluation"}),

@@ -130,6 +130,7 @@ def cmd_select(args: argparse.Namespace) -> int:
     import numpy as np
     from sklearn.utils._param_validation import InvalidParameterError
 
+    from afd_bench.compile_notice import NOTICE, first_compile_noticed
     from afd_bench.demos import read_demos
     from afd_bench.experiment import describe_filters, fit_selector, jsonable, seed_selector
 
@@ -158,7 +159,8 @@ def cmd_select(args: argparse.Namespace) -> int:
     selector = seed_selector(selector, np.random.SeedSequence(args.seed))
     t0 = time.perf_counter()
     try:
-        warned = fit_selector(selector, demos)
+        with first_compile_noticed(lambda: print(f"afd-bench: {NOTICE}", file=sys.stderr)):
+            warned = fit_selector(selector, demos)
     except Exception as exc:
         kind = InputError if isinstance(exc, InvalidParameterError) else PluginError
         raise kind(f"selector {args.selector!r} failed: {type(exc).__name__}: {exc}") from exc

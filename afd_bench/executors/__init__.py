@@ -123,18 +123,22 @@ def run_serial(todo: list[RunSpec], emit: Progress | None) -> _Runs:
 
 
 def _serial(runs: _Runs, todo: list[RunSpec]) -> Iterator[tuple[RunResult, str, str]]:
-    for spec in todo:
-        runs.started(spec)
+    # lazy: loading numba takes a moment; only runs need it, not the rest of this module
+    from afd_bench.compile_notice import first_compile_noticed
 
-        def on_episodes(info: dict[str, Any], spec: RunSpec = spec) -> None:
-            runs.emit({"event": "episodes", "spec": spec, **info})
-            runs.tick(1)
+    with first_compile_noticed(lambda: runs.emit({"event": "compiling"})):
+        for spec in todo:
+            runs.started(spec)
 
-        started = now()
-        reset_peak_memory()
-        result = with_peak(run(spec, on_episodes), peak_memory_mb())
-        runs.finished(spec)
-        yield result, started, now()
+            def on_episodes(info: dict[str, Any], spec: RunSpec = spec) -> None:
+                runs.emit({"event": "episodes", "spec": spec, **info})
+                runs.tick(1)
+
+            started = now()
+            reset_peak_memory()
+            result = with_peak(run(spec, on_episodes), peak_memory_mb())
+            runs.finished(spec)
+            yield result, started, now()
 
 
 def _extra_names() -> tuple[str, ...]:
@@ -208,7 +212,12 @@ def _processes(
         runs.started(spec)
         runs.emit({"event": "episodes", "spec": spec, **info})
 
-    pool = Pool(jobs, _extra_names(), os.environ.get(DISABLE_ENV), limit_mb, on_episodes)
+    def on_compiling() -> None:
+        runs.emit({"event": "compiling"})
+
+    pool = Pool(
+        jobs, _extra_names(), os.environ.get(DISABLE_ENV), limit_mb, on_episodes, on_compiling
+    )
     try:
         with _sigint_ignored():  # workers start with Ctrl-C ignored (inherited)
             pool.submit(todo)

@@ -156,6 +156,10 @@ def main(commands_fd: int, messages_fd: int, parent: int) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PluginLoadWarning)
         load_plugins(refresh=True, extra=[importlib.import_module(n) for n in extra])
+    # lazy: loading numba takes a moment; a worker loads it once, before its first run
+    from afd_bench.compile_notice import on_first_compile
+
+    on_first_compile(lambda: messages.send(("compiling",)))
     messages.send(("ready", os.getpid()))
     while True:
         try:
@@ -258,7 +262,8 @@ class Pool:
     """Worker processes, each running one spec at a time; ``poll`` returns finished runs.
 
     ``limit_mb`` bounds each worker's resident memory (None: no bound); ``on_episodes``
-    receives ``(spec, info)`` as a worker reports training progress.
+    receives ``(spec, info)`` as a worker reports training progress, ``on_compiling`` is
+    called when a worker starts compiling numba kernels (once per worker).
     """
 
     def __init__(
@@ -268,9 +273,11 @@ class Pool:
         disable: str | None,
         limit_mb: float | None,
         on_episodes: Callable[[RunSpec, dict[str, Any]], None] | None = None,
+        on_compiling: Callable[[], None] | None = None,
     ):
         self.size, self.extra, self.disable, self.limit_mb = size, extra, disable, limit_mb
         self.on_episodes = on_episodes or (lambda spec, info: None)
+        self.on_compiling = on_compiling or (lambda: None)
         self.todo: deque[RunSpec] = deque()
         self.workers: list[_Worker] = []
         self.last_memory_poll = 0.0
@@ -363,6 +370,8 @@ class Pool:
             w.started_at, w.ever_started = time.monotonic(), True
         elif kind == "episodes" and w.spec is not None:
             self.on_episodes(w.spec, message[1])
+        elif kind == "compiling":
+            self.on_compiling()
         elif kind == "done":
             _, result, started, ended, peak = message
             w.rss_mb()
