@@ -46,15 +46,35 @@ def _make_factory(spec: RunSpec) -> Callable[[], Any]:
     return factory
 
 
-@functools.lru_cache(maxsize=16)
 def recorded_demos(
     domain: str, params_json: str, episodes: int | None, seed: int
 ) -> Demonstrations:
     """Every teacher of ``domain`` playing ``episodes`` games, as the runs of ``seed`` see it.
 
     Cached: every method of one seed shares the recording, in this process and, during a
-    ``compare``, on disk for its other workers (``demos.cache``).  Treat it as read-only.
+    ``compare``, on disk for its other workers (``demos.cache``).  Both caches are keyed by
+    what the recording depends on -- the domain plugin's identity (its version, parameters
+    and the teachers plugins add), the episodes, the seed -- so a process that loads other
+    plugins records again.  Treat the result as read-only.
     """
+    spec = RunSpec(
+        domain=domain, selector="all", solver="teacher", domain_params=json.loads(params_json)
+    )
+    key = {
+        "domain": Identities().components(spec)["plugins"]["domain"],
+        "episodes": episodes,
+        "seed": seed,
+        "afd_bench": __version__,
+    }
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
+    return _recording(digest[:24], domain, params_json, episodes, seed)
+
+
+@functools.lru_cache(maxsize=16)
+def _recording(
+    digest: str, domain: str, params_json: str, episodes: int | None, seed: int
+) -> Demonstrations:
+    """``recorded_demos``' recording under its identity ``digest`` (kept in memory)."""
     spec = RunSpec(
         domain=domain, selector="all", solver="teacher", domain_params=json.loads(params_json)
     )
@@ -64,14 +84,10 @@ def recorded_demos(
     if not teachers:
         raise SpecError(f"domain {domain!r} has no teachers; pass a demonstrations file")
     ss = child_seed(np.random.SeedSequence(seed), STREAM_DEMOS)
-    key = {
-        "domain": Identities().components(spec)["plugins"]["domain"],
-        "episodes": episodes,
-        "seed": seed,
-        "afd_bench": __version__,
-    }
-    digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
-    return cached(digest[:24], lambda: record_demos(factory, teachers, episodes, ss))
+    return cached(digest, lambda: record_demos(factory, teachers, episodes, ss))
+
+
+recorded_demos.cache_clear = _recording.cache_clear  # type: ignore[attr-defined]
 
 
 def resolve_demos(spec: RunSpec, env: Any) -> Demonstrations | None:

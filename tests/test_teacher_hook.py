@@ -212,6 +212,16 @@ def test_the_added_teachers_and_their_origin_are_part_of_the_identity(lake_plugi
     assert "added_teachers" not in Identities().components(chain)["plugins"]["domain"]["params"]
 
 
+def test_a_process_that_loads_other_teachers_records_again(lake_plugin):
+    with_helper = recorded_demos("chain", "{}", 2, 0)
+    assert "helper" in set(with_helper.teachers)
+    assert recorded_demos("chain", "{}", 2, 0) is with_helper  # kept in memory
+    P.reset_plugins()
+    P.load_plugins(refresh=True)  # the built-ins alone: no helper any more
+    without = recorded_demos("chain", "{}", 2, 0)  # no cache_clear: the identity changed
+    assert set(without.teachers) == {"expert", "novice"}
+
+
 def test_an_added_name_the_domain_has_is_refused(monkeypatch):
     monkeypatch.setenv(P.DISABLE_ENV, "1")
     twin = _module(0, lambda registry: registry.add("chain", [_Helper("expert")]))
