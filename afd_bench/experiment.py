@@ -57,11 +57,8 @@ def recorded_demos(
     and the teachers plugins add), the episodes, the seed -- so a process that loads other
     plugins records again.  Treat the result as read-only.
     """
-    spec = RunSpec(
-        domain=domain, selector="all", solver="teacher", domain_params=json.loads(params_json)
-    )
     key = {
-        "domain": Identities().components(spec)["plugins"]["domain"],
+        "domain": Identities().domain(domain, json.loads(params_json)),
         "episodes": episodes,
         "seed": seed,
         "afd_bench": __version__,

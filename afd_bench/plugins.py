@@ -231,7 +231,7 @@ def collect(pm: pluggy.PluginManager) -> Plugins:
                 _warn(
                     plugins,
                     f"afd_bench plugin {module!r} from {package} failed while "
-                    f"registering {kind}s: {type(exc).__name__}: {exc}",
+                    f"registering {kind.removesuffix('s')}s: {type(exc).__name__}: {exc}",
                 )
             finally:
                 registry._origin = None

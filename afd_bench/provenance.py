@@ -75,26 +75,28 @@ class Identities:
                 self._params[key] = {"error": f"{type(exc).__name__}: {exc}"}
         return self._params[key]
 
+    def plugin(self, kind: str, name: str, params: dict[str, Any]) -> dict[str, Any]:
+        """What one plugin contributes to an identity: its resolved parameters and origin."""
+        entry = plugin_entry(kind, name)
+        return {
+            "name": name,
+            "params": self._resolved(kind, name, params),
+            "package": None if entry is None else entry.origin.package,
+            "version": None if entry is None else entry.origin.version,
+        }
+
+    def domain(self, name: str, params: dict[str, Any]) -> dict[str, Any]:
+        """The domain's part (``plugin``'s, and its ``data_version``)."""
+        return {**self.plugin("domain", name, params), "data_version": data_version(name)}
+
     def components(self, spec: RunSpec) -> dict[str, Any]:
         """Everything ``spec``'s numbers depend on, as JSON."""
-        plugins = {}
-        for kind, name, params in (
-            ("domain", spec.domain, spec.domain_params),
-            ("selector", spec.selector, spec.selector_params),
-            ("solver", spec.solver, spec.solver_params),
-        ):
-            entry = plugin_entry(kind, name)
-            plugins[kind] = {
-                "name": name,
-                "params": self._resolved(kind, name, params),
-                "package": None if entry is None else entry.origin.package,
-                "version": None if entry is None else entry.origin.version,
-            }
-        try:
-            domain_cls = resolve("domain", spec.domain)[0]
-        except Exception:
-            domain_cls = None
-        plugins["domain"]["data_version"] = getattr(domain_cls, "data_version", None)
+        plugins = {
+            "domain": self.domain(spec.domain, spec.domain_params),
+            "selector": self.plugin("selector", spec.selector, spec.selector_params),
+            "solver": self.plugin("solver", spec.solver, spec.solver_params),
+        }
+        domain_cls = _domain_class(spec.domain)
         demos: dict[str, Any] = {
             "set": spec.demos,
             "episodes": spec.demo_episodes,
@@ -111,6 +113,18 @@ class Identities:
     def of(self, spec: RunSpec) -> str:
         """The identity hash of ``spec``."""
         return _hash(self.components(spec))
+
+
+def _domain_class(name: str) -> Any:
+    try:
+        return resolve("domain", name)[0]
+    except Exception:
+        return None
+
+
+def data_version(domain: str) -> Any:
+    """The ``data_version`` of a domain's class (None when it has none or does not resolve)."""
+    return getattr(_domain_class(domain), "data_version", None)
 
 
 def _hash(components: dict[str, Any]) -> str:

@@ -34,6 +34,7 @@ cannot be built here.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import os
 import re
@@ -350,15 +351,32 @@ def read_minari(spec: Any) -> Demonstrations:
 
 
 def dataset_digest(spec: Any) -> str:
-    """The SHA-256 of a local dataset's files (names and bytes): what its content is."""
+    """The SHA-256 of a local dataset's files (names and bytes): what its content is.
+
+    Cached while every file keeps its size and modification time (a grid asks once per run).
+    """
     folder = datasets_root() / dataset_id_of(spec) / "data"
-    h = hashlib.sha256()
     try:
-        for path in sorted(p for p in folder.rglob("*") if p.is_file()):
-            h.update(str(path.relative_to(folder)).encode() + b"\0")
-            h.update(path.read_bytes())
+        files = sorted(p for p in folder.rglob("*") if p.is_file())
+        stamp = tuple((str(p.relative_to(folder)), *_size_mtime(p)) for p in files)
+        return _files_digest(str(folder), stamp)
     except OSError as exc:
         return f"unreadable ({type(exc).__name__})"
+
+
+def _size_mtime(path: Path) -> tuple[int, int]:
+    st = path.stat()
+    return st.st_size, st.st_mtime_ns
+
+
+@functools.lru_cache(maxsize=64)
+def _files_digest(folder: str, stamp: tuple[tuple[str, int, int], ...]) -> str:
+    h = hashlib.sha256()
+    for name, _, _ in stamp:
+        h.update(name.encode() + b"\0")
+        with open(Path(folder) / name, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
     return h.hexdigest()
 
 

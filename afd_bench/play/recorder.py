@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from afd_bench.demos import Demonstrations, domain_name, read_demos
-from afd_bench.seeding import child_seed
+from afd_bench.seeding import child_seed, integer_seeds
 
 STREAM_GAMES, STREAM_PRACTICE = 0, 1
 
@@ -70,8 +70,7 @@ def _now() -> str:
 
 def game_seed(seed: int, stream: int, index: int) -> int:
     """The reset seed of game ``index`` of ``stream`` (games or practice) of ``seed``."""
-    ss = child_seed(child_seed(np.random.SeedSequence(seed), stream), index)
-    return int(np.random.default_rng(ss).integers(2**31 - 1))
+    return integer_seeds(child_seed(np.random.SeedSequence(seed), stream), index, 1)[0]
 
 
 class Recorder:

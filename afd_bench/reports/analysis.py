@@ -10,9 +10,8 @@ computation.
 
 from __future__ import annotations
 
-import math
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,14 +40,7 @@ def _metric(runs: Sequence[Any], info: SuiteInfo, domain: str) -> str:
 
 def _max_return(runs: Sequence[Any], info: SuiteInfo, domain: str, registry: bool) -> float | None:
     recorded = info.domain(domain, "max_return")
-    if isinstance(recorded, int | float) and math.isfinite(recorded):
-        for r in runs:  # a run's own figure wins over the folder's record
-            for src in (r.metrics or {}, r.info or {}):
-                v = src.get("max_return") if isinstance(src, Mapping) else None
-                if isinstance(v, int | float) and math.isfinite(v):
-                    return float(v)
-        return float(recorded)
-    return domain_max_return(domain, runs, registry=registry)
+    return domain_max_return(domain, runs, registry=registry, recorded=recorded)
 
 
 @dataclass

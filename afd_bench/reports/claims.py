@@ -21,7 +21,7 @@ from afd_bench.reports.analysis import Analysis
 from afd_bench.reports.markov import MARKOV_DOMAIN, is_optimal
 from afd_bench.reports.paper import MARKOV_CLAIMS, PaperFigure, is_monte_carlo, normalize_name
 from afd_bench.reports.scores import Row, format_interval
-from afd_bench.reports.verdicts import INCONCLUSIVE, Ordering, format_test, ordering
+from afd_bench.reports.verdicts import Ordering, format_test, ordering
 
 __all__ = ["Claim", "section_claims", "episodes_of", "focus_name", "markov_rows"]
 
@@ -190,8 +190,3 @@ def section_claims(a: Analysis) -> list[Claim]:
         text = _pair(fa, a.figure(rl)) if paper else ""
         out.append(_score_claim(a, "AfD above RL alone on the raw state", afd, rl, text))
     return out
-
-
-def unsettled(claims: list[Claim]) -> int:
-    """How many claims came out inconclusive."""
-    return sum(c.verdict == INCONCLUSIVE for c in claims)

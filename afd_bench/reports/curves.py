@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from afd_bench.reports.rl_stats import MIN_SEEDS
-from afd_bench.reports.stats import CurveBand, common_grid, step_interpolate
+from afd_bench.reports.stats import CurveBand, common_grid, curve_matrix
 
 __all__ = ["bootstrap_curves", "BAND_BOOT"]
 
@@ -35,13 +35,7 @@ def bootstrap_curves(
 ) -> CurveBand:
     """Mean of the seeds' curves on a common grid, with a percentile bootstrap band."""
     grid = common_grid(curves, x, max_points)
-    rows = []
-    for c in curves:
-        pts = [
-            (float(p[x]), float(p[y])) for p in c if p.get(x) is not None and p.get(y) is not None
-        ]
-        rows.append(step_interpolate([a for a, _ in pts], [b for _, b in pts], list(grid)))
-    mat = np.vstack(rows) if rows else np.empty((0, grid.size))
+    mat = curve_matrix(curves, x, y, grid)
     k = mat.shape[0]
     defined = np.isfinite(mat)
     n = defined.sum(axis=0)

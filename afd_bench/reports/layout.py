@@ -18,7 +18,7 @@ import math
 import re
 import tomllib
 from collections import Counter, defaultdict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -162,12 +162,13 @@ def demo_names(demo_sets: Iterable[str]) -> dict[str, str]:
     return {d: files[d] if d in files and clash[files[d]] == 1 else d for d in sets}
 
 
-_FIRST = re.compile(r"^first:(\d+)$")
+#: a ``first:K`` demo set
+FIRST_K = re.compile(r"^first:(\d+)$")
 
 
 def demo_order(demos: str) -> tuple[int, int, str]:
     """Sort key of demo sets: ``all``, ``best``, ``first:K`` by K, then the rest by name."""
-    m = _FIRST.match(demos)
+    m = FIRST_K.match(demos)
     if m:
         return (2, int(m.group(1)), demos)
     return ({"all": 0, "best": 1, "none": 4}.get(demos, 3), 0, demos)
@@ -228,9 +229,3 @@ def sections(results: Iterable[Any], info: SuiteInfo | None = None) -> list[Sect
             title = f"{title} — demos: {names[demos]}"
         out.append(Section(f"section-{i}", exp, title, domain, demos, by[k], names[demos]))
     return out
-
-
-def seeds_asked(info: SuiteInfo, experiment: str, label: str, demos: Sequence[str]) -> int | None:
-    """Seeds the grid asked for a row (None if the folder did not record its grid)."""
-    n = sum(info.asked.get((experiment, label, d), 0) for d in demos)
-    return n or None

@@ -16,7 +16,6 @@ else the recorded episodes of the ``all`` runs over the number of teachers (read
 from __future__ import annotations
 
 import json
-import re
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -26,14 +25,12 @@ import numpy as np
 import pandas as pd
 
 from afd_bench.reports.charts import Frame, Panel, Series, line_figure
+from afd_bench.reports.figures import AFD_COLORS, LFD_COLOR
+from afd_bench.reports.layout import FIRST_K
 from afd_bench.reports.records import row_kind, run_label
 from afd_bench.reports.scores import Row, format_interval, row_stats
 
 __all__ = ["Study", "studies", "study_figure", "study_table", "study_findings"]
-
-_FIRST = re.compile(r"^first:(\d+)$")
-COLORS = ("#0072b2", "#009e73", "#cc79a7", "#e69f00")
-LFD_COLOR = "#7f7f7f"
 
 
 @dataclass
@@ -64,7 +61,7 @@ def _k_of_all(runs: Sequence[Any], firsts: Sequence[Any]) -> float | None:
     if given:
         return float(np.median(given))
     teachers = [
-        rec / int(_FIRST.match(r.spec.demos).group(1))  # type: ignore[union-attr]
+        rec / int(FIRST_K.match(r.spec.demos).group(1))  # type: ignore[union-attr]
         for r in firsts
         if (rec := _recorded(r)) is not None
     ]
@@ -83,12 +80,12 @@ def studies(
     for r in results:
         if row_kind(r.spec) not in ("afd", "lfd"):
             continue
-        if r.spec.demos == "all" or _FIRST.match(r.spec.demos):
+        if r.spec.demos == "all" or FIRST_K.match(r.spec.demos):
             params = json.dumps(r.spec.domain_params or {}, sort_keys=True, default=str)
             by[(r.spec.domain, params)].append(r)
     out = []
     for (domain, _), runs in sorted(by.items()):
-        firsts = [r for r in runs if _FIRST.match(r.spec.demos)]
+        firsts = [r for r in runs if FIRST_K.match(r.spec.demos)]
         if len({r.spec.demos for r in firsts}) < 2:
             continue
         k_all = _k_of_all([r for r in runs if r.spec.demos == "all"], firsts)
@@ -102,7 +99,7 @@ def studies(
         kinds: dict[str, str] = {}
         top = (max_return or {}).get(domain)
         for (label, demos), rs in cells.items():
-            m = _FIRST.match(demos)
+            m = FIRST_K.match(demos)
             k = float(m.group(1)) if m else k_all
             if k is None:
                 continue
@@ -130,7 +127,7 @@ def study_figure(s: Study) -> tuple[str, str]:
         series = []
         for i, m in enumerate([*chunk, *shared]):
             pts = s.points[m]
-            color = COLORS[i % len(COLORS)] if s.kinds[m] == "afd" else LFD_COLOR
+            color = AFD_COLORS[i % len(AFD_COLORS)] if s.kinds[m] == "afd" else LFD_COLOR
             ok = [(k, row) for k, _, row in pts if row.n]
             band = all(row.enough for _, row in ok)
             series.append(

@@ -226,15 +226,21 @@ def aggregate_curves(
         A :class:`CurveBand`; each curve is step-interpolated (last value carried forward).
     """
     g = common_grid(curves, x, max_points) if grid is None else np.asarray(grid, dtype=float)
+    mean, low, high, n = _columns_ci(curve_matrix(curves, x, y, g), confidence)
+    return CurveBand(g, mean, low, high, n)
+
+
+def curve_matrix(
+    curves: Sequence[Sequence[Mapping[str, Any]]], x: str, y: str, grid: np.ndarray
+) -> np.ndarray:
+    """Each curve step-interpolated on ``grid`` (last value carried forward): seeds x points."""
     rows = []
     for c in curves:
         pts = [
             (float(p[x]), float(p[y])) for p in c if p.get(x) is not None and p.get(y) is not None
         ]
-        rows.append(step_interpolate([a for a, _ in pts], [b for _, b in pts], list(g)))
-    mat = np.vstack(rows) if rows else np.empty((0, g.size))
-    mean, low, high, n = _columns_ci(mat, confidence)
-    return CurveBand(g, mean, low, high, n)
+        rows.append(step_interpolate([a for a, _ in pts], [b for _, b in pts], list(grid)))
+    return np.vstack(rows) if rows else np.empty((0, grid.size))
 
 
 def _columns_ci(mat: np.ndarray, confidence: float) -> tuple[np.ndarray, ...]:

@@ -106,17 +106,21 @@ def _domain_attr(domain: str, name: str) -> Any:
         return None
 
 
-def domain_max_return(domain: str, runs: Sequence[Any] = (), registry: bool = True) -> float | None:
-    """The domain's ``max_return``: from the runs' info/metrics, else its registered class.
+def domain_max_return(
+    domain: str, runs: Sequence[Any] = (), registry: bool = True, recorded: Any = None
+) -> float | None:
+    """The domain's ``max_return``: the runs' figure, else ``recorded``, else its class's.
 
-    The registry lookup (only with ``registry``) is best effort: an unknown or unloadable
-    domain gives None.
+    ``recorded`` is what a results folder recorded of the domain.  The registry lookup (only
+    with ``registry``) is best effort: an unknown or unloadable domain gives None.
     """
     for r in runs:
         for src in (r.metrics or {}, r.info or {}):
             v = src.get("max_return") if isinstance(src, Mapping) else None
             if isinstance(v, int | float) and math.isfinite(v):
                 return float(v)
+    if isinstance(recorded, int | float) and math.isfinite(recorded):
+        return float(recorded)
     v = _domain_attr(domain, "max_return") if registry else None
     return float(v) if isinstance(v, int | float) and math.isfinite(v) else None
 

@@ -86,10 +86,10 @@ class MonteCarloPrior(MonteCarlo):
 
     def learn(self, task: Task) -> LearnResult:
         self._check()
-        env = task.domain_factory()
-        observations, counts = demo_state_actions(
-            task, tuple(env.feature_names), len(env.action_names)
-        )
+        env = task.domain_factory()  # for its names only: training builds its own
+        names, n_actions = tuple(env.feature_names), len(env.action_names)
+        env.close()
+        observations, counts = demo_state_actions(task, names, n_actions)
         states = len(observations)
 
         def make_prior(q, row_of) -> DemoPrior:
