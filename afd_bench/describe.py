@@ -14,7 +14,15 @@ import re
 from typing import Any
 
 from afd_bench.errors import InputError, UnknownPluginError
-from afd_bench.plugins import KINDS, build, load_plugins, parameters, plugin_entry, resolve
+from afd_bench.plugins import (
+    KINDS,
+    build,
+    load_plugins,
+    parameters,
+    plugin_entry,
+    resolve,
+    resolved_params,
+)
 from afd_bench.records import jsonable
 from afd_bench.suites import load_suite
 
@@ -90,12 +98,27 @@ def describe(kind: str, name: str) -> dict[str, Any]:
         )
     docs = {**arg_docs(cls.__init__), **arg_docs(cls)}
     known = parameters(cls) or {}
+    # a spelled form (gym:Taxi-v4) sets parameters of its own: show what it resolves to
+    spelled = _resolved(kind, name) if ":" in name else {}
     out["parameters"] = [
-        {"name": n, "default": _default(p), "doc": docs.get(n, "")} for n, p in known.items()
+        {
+            "name": n,
+            "default": jsonable(spelled[n]) if n in spelled else _default(p),
+            "doc": docs.get(n, ""),
+        }
+        for n, p in known.items()
     ]
     if kind == "domain":
         out.update(_domain(name))
     return out
+
+
+def _resolved(kind: str, name: str) -> dict[str, Any]:
+    """The parameters ``name`` resolves to (empty when it cannot be built here)."""
+    try:
+        return resolved_params(kind, name)
+    except Exception:
+        return {}
 
 
 def _domain(name: str) -> dict[str, Any]:

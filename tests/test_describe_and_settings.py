@@ -49,6 +49,23 @@ def test_describe_a_domain_lists_features_actions_and_teachers(toy_plugin, capsy
     assert code == 0 and "pong (pong): Table 1" in out
 
 
+def test_describe_a_spelled_form_shows_what_it_sets(capsys):
+    code, out, err = run_cli(capsys, "describe", "domain", "gym:Taxi-v4", "--json")
+    assert code == 0, err
+    info = json.loads(out)
+    params = {p["name"]: p["default"] for p in info["parameters"]}
+    assert params["env_id"] == "Taxi-v4"  # not the class's default, FrozenLake-v1
+    assert params["max_steps"] == 200  # Taxi's registered limit
+    assert [(f["name"], f["cardinality"]) for f in info["features"]] == [
+        ("x0", 5),
+        ("x1", 5),
+        ("x2", 5),
+        ("x3", 4),
+    ]
+    code, out, _ = run_cli(capsys, "describe", "domain", "chain", "--json")
+    assert {p["name"]: p["default"] for p in json.loads(out)["parameters"]}["max_steps"] == 30
+
+
 def test_describe_unknown_names_are_clear(toy_plugin, capsys):
     code, _, err = run_cli(capsys, "describe", "selector", "c45-gredy")
     assert code == 2 and "unknown selector 'c45-gredy'; did you mean 'c45-greedy'?" in err
