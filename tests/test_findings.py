@@ -214,6 +214,25 @@ def test_a_user_suite_gets_its_title_findings_and_verdicts(tmp_path):
     assert "70.0% (inconclusive: 3 seeds)" in page
 
 
+def test_imitating_on_selected_features_is_direct_lfd_not_afd(tmp_path):
+    """An ad-hoc grid crosses selectors with direct-lfd: imitation, with nothing learned."""
+    runs = [
+        run("lake", sel, sol, s, final, metric="return")
+        for s in range(5)
+        for sel, sol, final in (
+            ("c45-greedy", "mc", 0.9),
+            ("c45-greedy", "direct-lfd", 1.0),
+            ("all", "direct-lfd", 0.6),
+            ("all", "mc", 0.2),
+        )
+    ]
+    page = report(stored(tmp_path, runs))
+    claims = page.split("<h3>Claims</h3>")[1].split("</table>")[0]
+    assert "Direct LfD on c45-greedy" in page
+    assert "AfD c45-greedy + mc" in claims and "AfD c45-greedy + direct-lfd" not in page
+    assert "≥ 0" not in claims  # no episodes claim for a method that trains none
+
+
 def test_no_interval_is_wider_than_the_metric(tmp_path):
     runs = user_grid()
     runs += [

@@ -51,12 +51,16 @@ RUN_FIELDS = (
 
 
 def row_kind(spec: Any) -> str:
-    """The comparison-table row kind of a run: ``teacher``, ``rl``, ``lfd`` or ``afd``."""
+    """The comparison-table row kind of a run: ``teacher``, ``rl``, ``lfd`` or ``afd``.
+
+    AfD is learning in the selected features; imitating the teacher (``direct-lfd``) is
+    direct LfD whatever the features it imitates on.
+    """
     if spec.solver == "teacher":
         return "teacher"
-    if spec.selector == "all":
-        return "lfd" if spec.solver == "direct-lfd" else "rl"
-    return "afd"
+    if spec.solver == "direct-lfd":
+        return "lfd"
+    return "rl" if spec.selector == "all" else "afd"
 
 
 def run_label(spec: Any) -> str:
@@ -68,7 +72,7 @@ def run_label(spec: Any) -> str:
     if kind == "teacher":
         return "Teacher"
     if kind == "lfd":
-        return "Direct LfD"
+        return "Direct LfD" if spec.selector == "all" else f"Direct LfD on {spec.selector}"
     if kind == "rl":
         return f"RL alone ({spec.solver})"
     return f"AfD {spec.selector} + {spec.solver}"
