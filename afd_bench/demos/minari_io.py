@@ -42,6 +42,7 @@ import shutil
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from stat import S_ISREG
 from typing import Any
 
 import gymnasium as gym
@@ -351,22 +352,14 @@ def read_minari(spec: Any) -> Demonstrations:
 
 
 def dataset_digest(spec: Any) -> str:
-    """The SHA-256 of a local dataset's files (names and bytes): what its content is.
-
-    Cached while every file keeps its size and modification time (a grid asks once per run).
-    """
+    """The SHA-256 of a dataset's files (names, bytes); cached while sizes and mtimes hold."""
     folder = datasets_root() / dataset_id_of(spec) / "data"
     try:
-        files = sorted(p for p in folder.rglob("*") if p.is_file())
-        stamp = tuple((str(p.relative_to(folder)), *_size_mtime(p)) for p in files)
+        files = [(str(p.relative_to(folder)), p.stat()) for p in sorted(folder.rglob("*"))]
+        stamp = tuple((n, s.st_size, s.st_mtime_ns) for n, s in files if S_ISREG(s.st_mode))
         return _files_digest(str(folder), stamp)
     except OSError as exc:
         return f"unreadable ({type(exc).__name__})"
-
-
-def _size_mtime(path: Path) -> tuple[int, int]:
-    st = path.stat()
-    return st.st_size, st.st_mtime_ns
 
 
 @functools.lru_cache(maxsize=64)
@@ -374,9 +367,7 @@ def _files_digest(folder: str, stamp: tuple[tuple[str, int, int], ...]) -> str:
     h = hashlib.sha256()
     for name, _, _ in stamp:
         h.update(name.encode() + b"\0")
-        with open(Path(folder) / name, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
+        h.update((Path(folder) / name).read_bytes())
     return h.hexdigest()
 
 
